@@ -1,0 +1,1 @@
+"""The vectorised CFE physics core: numpy only, batch-first arrays."""

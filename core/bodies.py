@@ -1,0 +1,99 @@
+"""Body kinematics shared by every force element and constraint in one derivative evaluation.
+
+State layout, ``y (B, N, 13)``: CG position ``r_W`` (0:3) and velocity ``v_W`` (3:6) in the
+inertial frame, attitude quaternion ``q_WB`` (6:10, scalar first), body rates ``w_B`` (10:13).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from core import quaternion as quat
+
+POS, VEL, QUAT, RATE = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13)
+STATE_SIZE = 13
+
+
+class Kinematics(NamedTuple):
+    """Per-body quantities of one state, all ``(B, N, ...)``."""
+
+    r_W: np.ndarray      # (B, N, 3) CG positions
+    v_W: np.ndarray      # (B, N, 3) CG velocities
+    q_WB: np.ndarray     # (B, N, 4)
+    R_WB: np.ndarray     # (B, N, 3, 3)
+    w_B: np.ndarray      # (B, N, 3) body rates, body frame
+    w_W: np.ndarray      # (B, N, 3) body rates, inertial frame
+
+
+def kinematics(y: np.ndarray) -> Kinematics:
+    """Unpack a state ``y (B, N, 13)``."""
+    q = y[..., QUAT]
+    R = quat.to_matrix(q)
+    w_B = y[..., RATE]
+    w_W = np.einsum("bnij,bnj->bni", R, w_B)
+    return Kinematics(y[..., POS], y[..., VEL], q, R, w_B, w_W)
+
+
+class Points(NamedTuple):
+    """Body-fixed points seen in the inertial frame, all ``(B, E, 3)``."""
+
+    p_W: np.ndarray      # positions
+    v_W: np.ndarray      # velocities
+    arm_W: np.ndarray    # from the body's CG to the point
+
+
+def points(kin: Kinematics, body: np.ndarray, p_stack: np.ndarray, cg: np.ndarray) -> Points:
+    """Inertial position and velocity of body-fixed points.
+
+    Parameters
+    ----------
+    kin : kinematics of the state.
+    body : (E,) int, the body each point is fixed in.
+    p_stack : (B, E, 3), the points in stack coordinates at t = 0 (= body coordinates).
+    cg : (B, N, 3), the CGs in stack coordinates.
+    """
+    arm_B = p_stack - cg[:, body]
+    arm_W = np.einsum("beij,bej->bei", kin.R_WB[:, body], arm_B)
+    p_W = kin.r_W[:, body] + arm_W
+    v_W = kin.v_W[:, body] + np.cross(kin.w_W[:, body], arm_W)
+    return Points(p_W, v_W, arm_W)
+
+
+def body_axes(kin: Kinematics, body: np.ndarray, axes_stack: np.ndarray) -> np.ndarray:
+    """Body-fixed directions ``axes_stack (B, E, 3[, K])`` in the inertial frame."""
+    return np.einsum("beij,bej...->bei...", kin.R_WB[:, body], axes_stack)
+
+
+def incidence(body: np.ndarray, n_body: int) -> np.ndarray:
+    """``(E, N)`` matrix with a 1 where element e acts on body n."""
+    inc = np.zeros((len(body), n_body))
+    inc[np.arange(len(body)), body] = 1.0
+    return inc
+
+
+def scatter(inc: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Sum per-element vectors ``x (B, E, 3)`` onto bodies: ``(B, N, 3)``."""
+    return np.einsum("en,bei->bni", inc, x)
+
+
+def initial_state(
+    cg: np.ndarray, position: np.ndarray, velocity: np.ndarray, q_stack: np.ndarray,
+    w_stack: np.ndarray,
+) -> np.ndarray:
+    """State ``(B, N, 13)`` of a stack moving rigidly at t = 0.
+
+    ``cg (B, N, 3)`` stack coordinates; ``position``, ``velocity`` (B, 3) inertial, of the stack
+    origin; ``q_stack (B, 4)``; ``w_stack (B, 3)`` stack-frame rates.
+    """
+    B, N, _ = cg.shape
+    R = quat.to_matrix(q_stack)                              # (B, 3, 3)
+    arm_W = np.einsum("bij,bnj->bni", R, cg)
+    w_W = np.einsum("bij,bj->bi", R, w_stack)
+    y = np.empty((B, N, STATE_SIZE))
+    y[..., POS] = position[:, None, :] + arm_W
+    y[..., VEL] = velocity[:, None, :] + np.cross(w_W[:, None, :], arm_W)
+    y[..., QUAT] = q_stack[:, None, :]
+    y[..., RATE] = w_stack[:, None, :]
+    return y

@@ -1,0 +1,71 @@
+"""Constraint-force solve of the CFE method, by the Schur complement.
+
+With generalised accelerations ``du = M^-1 (Q + J^T lam)`` and the constraint rows
+``J du = c`` (``c = -dJ/dt u - 2 eta gdot - eta^2 g``, Baumgarte when eta > 0), the constraint
+multipliers solve the small system ``(J M^-1 J^T) lam = c - J M^-1 Q`` of one row per blocked
+axis, instead of the full (6N + rows) system. Released joints and free axes keep the static
+shape: their rows are zero with a unit diagonal, so their multiplier is exactly zero.
+
+Redundant constraints (a closed loop, two welds in parallel) make the Schur matrix singular.
+It is Jacobi-scaled and regularised by ``EPS`` with one refinement step: the motion is exact to
+rounding, the multipliers tend to the minimum-norm split (in the scaled rows), and the samples
+whose inverse shows the near-null direction are flagged as redundant.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+EPS = 1e-12
+REDUNDANT = 1e8      # a scaled inverse entry this large marks a (near-)null direction
+
+
+class Solution(NamedTuple):
+    lam: np.ndarray          # (B, K) multipliers, K = 6 L
+    du: np.ndarray           # (B, N, 6) acceleration correction [a_W, alpha_W]
+    redundant: np.ndarray    # (B,) bool
+
+
+def solve(
+    J: np.ndarray, inv_mass: np.ndarray, inv_inertia_W: np.ndarray, du0: np.ndarray,
+    c: np.ndarray, mask: np.ndarray,
+) -> Solution:
+    """Solve for the constraint multipliers.
+
+    Parameters
+    ----------
+    J : (B, K, N, 6) constraint rows over each body's ``[v_W, w_W]``.
+    inv_mass : (B, N) 1/m.
+    inv_inertia_W : (B, N, 3, 3) inverse inertia tensor about the CG, inertial frame.
+    du0 : (B, N, 6) unconstrained accelerations ``M^-1 Q``.
+    c : (B, K) right-hand side ``J du = c``.
+    mask : (B, K) bool, active rows.
+    """
+    B, K, N, _ = J.shape
+    J = J * mask[:, :, None, None]
+    JM = np.empty_like(J)
+    JM[..., :3] = J[..., :3] * inv_mass[:, None, :, None]
+    JM[..., 3:] = np.einsum("bkni,bnij->bknj", J[..., 3:], inv_inertia_W)
+    Jf = J.reshape(B, K, 6 * N)
+    JMf = JM.reshape(B, K, 6 * N)
+    A = JMf @ np.swapaxes(Jf, 1, 2)
+    idx = np.arange(K)
+    A[:, idx, idx] += ~mask
+    rhs = np.where(mask, c - np.einsum("bkj,bj->bk", Jf, du0.reshape(B, 6 * N)), 0.0)
+    s = 1.0 / np.sqrt(A[:, idx, idx])
+    As = A * s[:, :, None] * s[:, None, :]
+    bs = rhs * s
+    Ar = As.copy()
+    Ar[:, idx, idx] += EPS
+    bad = ~np.isfinite(Ar).all(axis=(1, 2))
+    Ar[bad] = np.eye(K)     # a non-finite sample fails on its own, never the whole batch
+    inv = np.linalg.inv(Ar)
+    x = np.einsum("bkl,bl->bk", inv, bs)
+    x += np.einsum("bkl,bl->bk", inv, bs - np.einsum("bkl,bl->bk", As, x))
+    lam = x * s
+    lam[bad] = np.nan
+    redundant = np.max(np.abs(inv[:, idx, idx]), axis=1) > REDUNDANT
+    du = np.einsum("bknj,bk->bnj", JM, lam)
+    return Solution(lam, du, redundant)

@@ -1,0 +1,376 @@
+"""Integrate a batch of separations: the stepping loop, its events and the per-sample metrics.
+
+Step rule: a sample steps at the scenario's ``dt`` while any joint or bushing is engaged or any
+spring, pusher or thruster acts on it, and at ``Model.free_flight_dt`` (the history interval,
+at most 20 dt) once nothing does. Every step is shortened to land on the sample's next
+scheduled event, and cut at the root of any state event (see ``core.events``), so mode changes
+happen exactly between steps. A sample whose state turns non-finite is frozen and marked
+failed; the rest of the batch goes on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core import clearance, events, integrator, thrusters
+from core import quaternion as quat
+from core.bodies import QUAT, initial_state, kinematics
+from core.dynamics import Aux, Mode, point_separation, rhs
+from core.model import Model, Params
+
+MAX_ROOT_ITER = 12
+OK, FAILED = 0, 1
+
+
+@dataclass
+class History:
+    """Recorded points of the chosen samples, one list entry per recorded instant."""
+
+    sample: list = field(default_factory=list)    # (k,) sample indices
+    t: list = field(default_factory=list)         # (k,)
+    y: list = field(default_factory=list)         # (k, N, 13)
+    joint_force: list = field(default_factory=list)   # (k, L + U)
+    joint_moment: list = field(default_factory=list)
+    clearance: list = field(default_factory=list)     # (k, P)
+
+
+@dataclass
+class Result:
+    """Per-sample outcome of a batch; arrays have the batch axis first.
+
+    Joint columns list the model's joints, then its bushings (``Result.joint_names``).
+    """
+
+    joint_names: tuple[str, ...]
+    status: np.ndarray            # (B,) OK | FAILED
+    error: list                   # (B,) None or message
+    warnings: list                # (B,) list of messages
+    clearance_min: np.ndarray     # (B, P) m
+    clearance_min_time: np.ndarray  # (B, P) s
+    joint_force_max: np.ndarray   # (B, J) N
+    joint_moment_max: np.ndarray  # (B, J) N m
+    joint_release_time: np.ndarray  # (B, J) s, nan if never
+    joint_drift_max: np.ndarray   # (B, J) m
+    separation_distance_end: np.ndarray   # (B, J) m
+    separation_velocity_end: np.ndarray   # (B, J) m/s
+    relative_angle_end: np.ndarray        # (B, J) rad
+    y_end: np.ndarray             # (B, N, 13)
+    t_end: np.ndarray             # (B,)
+    steps: np.ndarray             # (B,) accepted steps
+    history: History
+
+
+class _Run:
+    """Mutable working set of one batch run (kept off the model and the parameters)."""
+
+    def __init__(self, model: Model, params: Params, history_samples: np.ndarray):
+        self.model, self.params = model, params
+        B = params.batch
+        self.B = B
+        self.lay = events.layout(model, params["pusher_kinks"].shape[-1])
+        self.tol = 1e-9 * model.dt
+        self.t = np.zeros(B)
+        self.y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
+                               params["stack_quaternion"], params["stack_rate"])
+        L, U = model.n_joint, len(model.bushing_names)
+        law0 = params["spring_preload"]
+        self.mode = Mode(
+            joint_engaged=np.ones((B, L), bool),
+            spring_contact=params["spring_enabled"] & (law0 > 0.0),
+            pusher_contact=params["pusher_enabled"].copy(),
+            bushing_engaged=params["bushing_enabled"].copy(),
+            thruster_start=np.where(model.thruster_after_joint < 0, params["thruster_start_at"], np.inf),
+        )
+        self.status = np.full(B, OK)
+        self.error: list = [None] * B
+        self.redundant = np.zeros(B, bool)
+        self.steps = np.zeros(B, int)
+        self.release = np.full((B, L + U), np.nan)
+        P = model.clearance.n_pair
+        self.cl_min = np.full((B, P), np.inf)
+        self.cl_time = np.zeros((B, P))
+        self.f_max = np.zeros((B, L + U))
+        self.m_max = np.zeros((B, L + U))
+        self.drift = np.zeros((B, L + U))
+        self.next_hist = np.zeros(B)
+        self.hist_mask = np.zeros(B, bool)
+        self.hist_mask[history_samples] = True
+        self.history = History()
+
+    # -- evaluation on a subset ------------------------------------------------------------
+    def f(self, idx, mode, params):
+        return lambda t, y: rhs(t, y, mode, self.model, params, want_aux=False)[0]
+
+    def end_eval(self, t, y, mode, params):
+        k, aux = rhs(t, y, mode, self.model, params)
+        return k, aux, events.values(aux, mode, params, self.model, self.lay)
+
+
+def simulate(model: Model, params: Params, history_samples: np.ndarray | list = ()) -> Result:
+    """Integrate every sample of ``params`` from 0 to ``model.t_end``.
+
+    Parameters
+    ----------
+    model : the static model.
+    params : the parameter block, batch ``B`` (see ``service.compile`` for its keys).
+    history_samples : batch positions whose history points are recorded.
+    """
+    run = _Run(model, params, np.asarray(history_samples, int))
+    B = run.B
+    all_idx = np.arange(B)
+    _release_scheduled(run, all_idx)
+    k, aux, ev = run.end_eval(run.t, run.y, run.mode, params)
+    k, aux, ev = _settle(run, all_idx, k, aux, ev)
+    _metrics(run, all_idx, aux)
+    _record(run, all_idx, aux)
+    active = np.ones(B, bool)
+    while active.any():
+        idx = np.flatnonzero(active)
+        full = len(idx) == B
+        sub = (lambda a: a) if full else (lambda a: a[idx])
+        p = params if full else params.take(idx)
+        mode = run.mode if full else run.mode.take(idx)
+        t0, y0, k0, ev0 = sub(run.t), sub(run.y), sub(k), sub(ev)
+        h = _step_size(run, idx, t0, mode, p)
+        t1 = t0 + h
+        nxt = _next_times(run, idx, t0, mode, p)
+        t1 = np.where(np.abs(t1 - nxt) <= run.tol, nxt, t1)
+        y1 = integrator.step(run.f(idx, mode, p), t0, y0, h, k0)
+        k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
+        sign0 = np.where(run.lay.kink, np.sign(ev0), 1.0)
+        live = sign0 * ev0 > 0.0
+        crossed = (live & (sign0 * ev1 <= 0.0)).any(axis=1)
+        if crossed.any():
+            c = np.flatnonzero(crossed)
+            y1, k1, aux1, ev1, t1 = _locate(run, c, (t0, y0, k0, ev0, h), sign0, live, mode, p,
+                                            (y1, k1, aux1, ev1, t1))
+        fired = live & (sign0 * ev1 <= 0.0)
+        bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2)))
+        for i in np.flatnonzero(bad):
+            run.status[idx[i]] = FAILED
+            run.error[idx[i]] = f"non-finite state at t = {t0[i]:.6g} s (singular or diverging dynamics)"
+        good = ~bad
+        gi = idx[good]
+        run.t[gi], run.y[gi] = t1[good], y1[good]
+        run.steps[gi] += 1
+        aux_g = _take_aux(aux1, good)
+        _metrics(run, gi, aux_g)
+        # actions: state events, then the scheduled releases at the new time
+        mode_g = run.mode.take(gi)
+        released_j, released_b = events.apply(fired[good], mode_g, run.lay)
+        run.mode.put(gi, mode_g)
+        _mark_released(run, gi, released_j, released_b)
+        changed = fired[good].any(axis=1) | _release_scheduled(run, gi)
+        kg, evg = k1[good], ev1[good]
+        if changed.any():
+            ci = gi[changed]
+            kc, auxc, evc = run.end_eval(run.t[ci], run.y[ci], run.mode.take(ci), params.take(ci))
+            kc, auxc, evc = _settle(run, ci, kc, auxc, evc)
+            kg[changed], evg[changed] = kc, evc
+            aux_g = _put_aux(aux_g, changed, auxc)
+        k[gi], ev[gi] = kg, evg
+        _record(run, gi, aux_g)
+        active[idx[bad]] = False
+        active[gi] = run.t[gi] < model.t_end - run.tol
+    return _result(run)
+
+
+def _step_size(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
+    """Contact step ``dt`` or the free-flight step, shortened to the next scheduled event."""
+    busy = (mode.joint_engaged.any(axis=1) | mode.bushing_engaged.any(axis=1)
+            | (mode.spring_contact & p["spring_enabled"]).any(axis=1)
+            | (mode.pusher_contact & p["pusher_enabled"]).any(axis=1)
+            | thrusters.burning(t, p, mode.thruster_start).any(axis=1))
+    h = np.where(busy, run.model.dt, run.model.free_flight_dt)
+    return np.minimum(h, _next_times(run, idx, t, mode, p) - t)
+
+
+def _next_times(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
+    return events.next_scheduled(t, mode, p, run.tol, [run.next_hist[idx], np.full(len(t), run.model.t_end)])
+
+
+def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
+    """Cut the steps of samples ``c`` at the first root of their live event columns.
+
+    Illinois-modified regula falsi on ``phi(theta) = min_e sign0_e * ev_e(t0 + theta h)``; the
+    step ends just past the root (the ``hi`` end of the bracket), where the fired columns are
+    the live columns that are no longer positive.
+    """
+    t0, y0, k0, ev0, h = (a[c] for a in start)
+    y1, k1, aux1, ev1, t1 = end
+    pc, mc = p.take(c), mode.take(c)
+    s0, lv = sign0[c], live[c]
+
+    def phi(ev):
+        return np.where(lv, s0 * ev, np.inf).min(axis=1)
+
+    lo, hi = np.zeros(len(c)), np.ones(len(c))
+    f_lo, f_hi = phi(ev0), phi(ev1[c])
+    best = (y1[c], k1[c], _take_aux(aux1, c), ev1[c], t1[c])
+    side = np.zeros(len(c), int)
+    f = run.f(c, mc, pc)
+    for _ in range(MAX_ROOT_ITER):
+        done = (hi - lo) * h <= 1e-13 + 1e-12 * np.abs(t0)
+        if done.all():
+            break
+        width = hi - lo
+        theta = np.clip(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width, hi - 1e-3 * width)
+        hh = theta * h
+        yt = integrator.step(f, t0, y0, hh, k0)
+        tt = t0 + hh
+        kt, auxt, evt = run.end_eval(tt, yt, mc, pc)
+        ft = phi(evt)
+        neg = (ft <= 0.0) & ~done
+        pos = (ft > 0.0) & ~done
+        # Illinois: halve the retained end's value when the same end moves twice in a row
+        f_lo = np.where(neg & (side == -1), 0.5 * f_lo, f_lo)
+        f_hi = np.where(pos & (side == 1), 0.5 * f_hi, f_hi)
+        hi, f_hi = np.where(neg, theta, hi), np.where(neg, ft, f_hi)
+        lo, f_lo = np.where(pos, theta, lo), np.where(pos, ft, f_lo)
+        side = np.where(neg, -1, np.where(pos, 1, side))
+        best = _merge(best, neg, (yt, kt, auxt, evt, tt))
+    y1, k1, ev1, t1 = y1.copy(), k1.copy(), ev1.copy(), t1.copy()
+    yb, kb, auxb, evb, tb = best
+    y1[c], k1[c], ev1[c], t1[c] = yb, kb, evb, tb
+    mask = np.zeros(len(t1), bool)
+    mask[c] = True
+    return y1, k1, _put_aux(aux1, mask, auxb), ev1, t1
+
+
+def _take_aux(aux: Aux, sel) -> Aux:
+    return Aux(*(a[sel] for a in aux))
+
+
+def _put_aux(aux: Aux, mask: np.ndarray, new: Aux) -> Aux:
+    """``aux`` with the rows under ``mask`` replaced by ``new`` (one row per True)."""
+    out = []
+    for a, b in zip(aux, new):
+        a = a.copy()
+        a[mask] = b
+        out.append(a)
+    return Aux(*out)
+
+
+def _merge(best: tuple, mask: np.ndarray, new: tuple) -> tuple:
+    out = []
+    for a, b in zip(best, new):
+        if isinstance(a, Aux):
+            out.append(Aux(*(np.where(mask.reshape((-1,) + (1,) * (x.ndim - 1)), y, x)
+                             for x, y in zip(a, b))))
+        else:
+            out.append(np.where(mask.reshape((-1,) + (1,) * (a.ndim - 1)), b, a))
+    return tuple(out)
+
+
+def _release_scheduled(run: _Run, gi: np.ndarray) -> np.ndarray:
+    """Release the joints and bushings of samples ``gi`` whose release time has come."""
+    t = run.t[gi][:, None] + run.tol
+    mode = run.mode
+    rj = mode.joint_engaged[gi] & (run.params["joint_release_at"][gi] <= t)
+    rb = mode.bushing_engaged[gi] & (run.params["bushing_release_at"][gi] <= t)
+    mode.joint_engaged[gi] &= ~rj
+    mode.bushing_engaged[gi] &= ~rb
+    _mark_released(run, gi, rj, rb)
+    return rj.any(axis=1) | rb.any(axis=1)
+
+
+def _mark_released(run: _Run, gi: np.ndarray, rj: np.ndarray, rb: np.ndarray) -> None:
+    """Record release instants and start the thrusters waiting for these releases."""
+    L = run.model.n_joint
+    t = run.t[gi]
+    rel = np.concatenate((rj, rb), axis=1)
+    run.release[gi] = np.where(rel, t[:, None], run.release[gi])
+    after = run.model.thruster_after_joint
+    if len(after) and (after >= 0).any() and L:
+        waiting = after >= 0
+        trig = np.zeros((len(gi), len(after)), bool)
+        trig[:, waiting] = rj[:, after[waiting]]
+        start = t[:, None] + run.params["thruster_delay"][gi]
+        run.mode.thruster_start[gi] = np.where(trig, start, run.mode.thruster_start[gi])
+
+
+def _settle(run: _Run, gi: np.ndarray, k, aux: Aux, ev):
+    """Apply mode events already due at the current instant (a force above its limit at t = 0
+    or right after another release), until the mode agrees with the state."""
+    not_kink = ~run.lay.kink
+    for _ in range(4 * run.lay.n + 1):
+        due = (ev <= 0.0) & not_kink
+        rows = due.any(axis=1)
+        if not rows.any():
+            break
+        ci = gi[rows]
+        mode_c = run.mode.take(ci)
+        rj, rb = events.apply(due[rows], mode_c, run.lay)
+        run.mode.put(ci, mode_c)
+        _mark_released(run, ci, rj, rb)
+        kc, auxc, evc = run.end_eval(run.t[ci], run.y[ci], mode_c, run.params.take(ci))
+        k, ev = k.copy(), ev.copy()
+        k[rows], ev[rows] = kc, evc
+        aux = _put_aux(aux, rows, auxc)
+    return k, aux, ev
+
+
+def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
+    """Fold the state at the end of an accepted step (or at t = 0) into the running metrics."""
+    run.redundant[gi] |= aux.redundant
+    force = np.concatenate((aux.joint_force, aux.bushing_force), axis=1)
+    moment = np.concatenate((aux.joint_moment, aux.bushing_moment), axis=1)
+    drift = np.concatenate((aux.joint_drift, aux.bushing_gap), axis=1)
+    run.f_max[gi] = np.maximum(run.f_max[gi], force)
+    run.m_max[gi] = np.maximum(run.m_max[gi], moment)
+    run.drift[gi] = np.maximum(run.drift[gi], drift)
+    if run.model.clearance.n_pair:
+        cl = clearance.evaluate(kinematics(run.y[gi]), run.model.clearance, run.params.take(gi))
+        better = cl < run.cl_min[gi]
+        run.cl_min[gi] = np.where(better, cl, run.cl_min[gi])
+        run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
+
+
+def _record(run: _Run, gi: np.ndarray, aux: Aux) -> None:
+    """History points of the chosen samples that have reached their next history time."""
+    t = run.t[gi]
+    due = t >= run.next_hist[gi] - run.tol
+    run.next_hist[gi] = np.where(due, np.minimum(
+        (np.floor(t / run.model.history_dt + 0.5) + 1.0) * run.model.history_dt, run.model.t_end),
+        run.next_hist[gi])
+    sel = due & run.hist_mask[gi]
+    if not sel.any():
+        return
+    h = run.history
+    rows = gi[sel]
+    h.sample.append(rows)
+    h.t.append(t[sel])
+    h.y.append(run.y[rows].copy())
+    h.joint_force.append(np.concatenate((aux.joint_force, aux.bushing_force), axis=1)[sel])
+    h.joint_moment.append(np.concatenate((aux.joint_moment, aux.bushing_moment), axis=1)[sel])
+    if run.model.clearance.n_pair:
+        h.clearance.append(clearance.evaluate(kinematics(run.y[rows]), run.model.clearance,
+                                              run.params.take(rows)))
+    else:
+        h.clearance.append(np.zeros((len(rows), 0)))
+
+
+def _result(run: _Run) -> Result:
+    model, params = run.model, run.params
+    q = run.y[..., QUAT]
+    a = np.concatenate((model.joint_body_a, model.bushing_body_a)).astype(int)
+    b = np.concatenate((model.joint_body_b, model.bushing_body_b)).astype(int)
+    loc = np.concatenate((params["joint_location"], params["bushing_location"]), axis=1)
+    sep, rate = point_separation(run.y, a, b, loc, params["body_cg"])
+    rel = quat.angle(quat.multiply(quat.conjugate(q[:, a]), q[:, b]))
+    warnings = [["redundant constraints: joint loads are the minimum-norm split"] if r else []
+                for r in run.redundant]
+    failed = run.status == FAILED
+    nan_if_failed = lambda x: np.where(failed.reshape((-1,) + (1,) * (x.ndim - 1)), np.nan, x)  # noqa: E731
+    return Result(
+        joint_names=tuple(model.joint_names) + tuple(model.bushing_names),
+        status=run.status, error=run.error, warnings=warnings,
+        clearance_min=nan_if_failed(run.cl_min), clearance_min_time=nan_if_failed(run.cl_time),
+        joint_force_max=nan_if_failed(run.f_max), joint_moment_max=nan_if_failed(run.m_max),
+        joint_release_time=run.release, joint_drift_max=nan_if_failed(run.drift),
+        separation_distance_end=nan_if_failed(sep), separation_velocity_end=nan_if_failed(rate),
+        relative_angle_end=nan_if_failed(rel), y_end=run.y, t_end=run.t, steps=run.steps,
+        history=run.history,
+    )

@@ -1,0 +1,14 @@
+"""Bundled example scenarios (YAML files beside this module)."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+
+def names() -> list[str]:
+    return sorted(p.name for p in resources.files(__name__).iterdir() if p.name.endswith(".yaml"))
+
+
+def path(name: str) -> Path:
+    return Path(str(resources.files(__name__).joinpath(name)))

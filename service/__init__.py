@@ -1,0 +1,1 @@
+"""Campaigns, scenarios, storage, statistics and the CLI."""

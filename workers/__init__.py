@@ -1,0 +1,1 @@
+"""Dask execution of campaign chunks (only this package imports dask)."""
