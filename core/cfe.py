@@ -7,9 +7,10 @@ axis, instead of the full (6N + rows) system. Released joints and free axes keep
 shape: their rows are zero with a unit diagonal, so their multiplier is exactly zero.
 
 Redundant constraints (a closed loop, two welds in parallel) make the Schur matrix singular.
-It is Jacobi-scaled and regularised by ``EPS`` with one refinement step: the motion is exact to
-rounding, the multipliers tend to the minimum-norm split (in the scaled rows), and the samples
-whose inverse shows the near-null direction are flagged as redundant.
+It is Jacobi-scaled and regularised by ``EPS`` with one refinement step, which never fails; the
+samples whose inverse shows a near-null direction are flagged as redundant and re-solved by the
+pseudo-inverse, so their motion is exact and their multipliers are the minimum-norm split (in
+the Jacobi-scaled rows: identical joints in parallel share equally).
 """
 
 from __future__ import annotations
@@ -64,8 +65,12 @@ def solve(
     inv = np.linalg.inv(Ar)
     x = np.einsum("bkl,bl->bk", inv, bs)
     x += np.einsum("bkl,bl->bk", inv, bs - np.einsum("bkl,bl->bk", As, x))
+    redundant = np.max(np.abs(inv[:, idx, idx]), axis=1) > REDUNDANT
+    if redundant.any():
+        # the minimum-norm split, by the pseudo-inverse, for the (rare) redundant samples only
+        r = np.flatnonzero(redundant)
+        x[r] = np.einsum("bkl,bl->bk", np.linalg.pinv(As[r], rcond=1e-9, hermitian=True), bs[r])
     lam = x * s
     lam[bad] = np.nan
-    redundant = np.max(np.abs(inv[:, idx, idx]), axis=1) > REDUNDANT
     du = np.einsum("bknj,bk->bnj", JM, lam)
     return Solution(lam, du, redundant)

@@ -22,6 +22,7 @@ class Mode(NamedTuple):
     pusher_contact: np.ndarray    # (B, P) bool
     bushing_engaged: np.ndarray   # (B, U) bool
     thruster_start: np.ndarray    # (B, T) s, inf while unknown
+    thruster_on: np.ndarray       # (B, T) bool, set when the start time is reached
 
     def take(self, idx: np.ndarray) -> "Mode":
         return Mode(*(m[idx] for m in self))
@@ -85,8 +86,8 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         T += bl.torque
         bu_f, bu_m, bu_g = bl.f_mag, bl.m_mag, bl.gap
 
-    if len(model.thruster_names) and np.isfinite(mode.thruster_start).any():
-        f, tq = thrusters.loads(kin, t, model, params, mode.thruster_start)
+    if len(model.thruster_names) and mode.thruster_on.any():
+        f, tq = thrusters.loads(kin, t, model, params, mode.thruster_start, mode.thruster_on)
         F += f
         T += tq
 

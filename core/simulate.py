@@ -82,6 +82,7 @@ class _Run:
             pusher_contact=params["pusher_enabled"].copy(),
             bushing_engaged=params["bushing_enabled"].copy(),
             thruster_start=np.where(model.thruster_after_joint < 0, params["thruster_start_at"], np.inf),
+            thruster_on=np.zeros((B, len(model.thruster_names)), bool),
         )
         self.status = np.full(B, OK)
         self.error: list = [None] * B
@@ -120,7 +121,7 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
     run = _Run(model, params, np.asarray(history_samples, int))
     B = run.B
     all_idx = np.arange(B)
-    _release_scheduled(run, all_idx)
+    _scheduled_actions(run, all_idx)
     k, aux, ev = run.end_eval(run.t, run.y, run.mode, params)
     k, aux, ev = _settle(run, all_idx, k, aux, ev)
     _metrics(run, all_idx, aux)
@@ -162,7 +163,7 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
         released_j, released_b = events.apply(fired[good], mode_g, run.lay)
         run.mode.put(gi, mode_g)
         _mark_released(run, gi, released_j, released_b)
-        changed = fired[good].any(axis=1) | _release_scheduled(run, gi)
+        changed = fired[good].any(axis=1) | _scheduled_actions(run, gi)
         kg, evg = k1[good], ev1[good]
         if changed.any():
             ci = gi[changed]
@@ -182,7 +183,7 @@ def _step_size(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
     busy = (mode.joint_engaged.any(axis=1) | mode.bushing_engaged.any(axis=1)
             | (mode.spring_contact & p["spring_enabled"]).any(axis=1)
             | (mode.pusher_contact & p["pusher_enabled"]).any(axis=1)
-            | thrusters.burning(t, p, mode.thruster_start).any(axis=1))
+            | thrusters.burning(t, p, mode.thruster_start, mode.thruster_on).any(axis=1))
     h = np.where(busy, run.model.dt, run.model.free_flight_dt)
     return np.minimum(h, _next_times(run, idx, t, mode, p) - t)
 
@@ -264,8 +265,8 @@ def _merge(best: tuple, mask: np.ndarray, new: tuple) -> tuple:
     return tuple(out)
 
 
-def _release_scheduled(run: _Run, gi: np.ndarray) -> np.ndarray:
-    """Release the joints and bushings of samples ``gi`` whose release time has come."""
+def _scheduled_actions(run: _Run, gi: np.ndarray) -> np.ndarray:
+    """Release the joints and bushings, and start the thrusters, whose time has come."""
     t = run.t[gi][:, None] + run.tol
     mode = run.mode
     rj = mode.joint_engaged[gi] & (run.params["joint_release_at"][gi] <= t)
@@ -273,7 +274,10 @@ def _release_scheduled(run: _Run, gi: np.ndarray) -> np.ndarray:
     mode.joint_engaged[gi] &= ~rj
     mode.bushing_engaged[gi] &= ~rb
     _mark_released(run, gi, rj, rb)
-    return rj.any(axis=1) | rb.any(axis=1)
+    # thrusters whose start has come (a release just now may have set a zero-delay start)
+    ignite = ~mode.thruster_on[gi] & (mode.thruster_start[gi] <= t)
+    mode.thruster_on[gi] |= ignite
+    return rj.any(axis=1) | rb.any(axis=1) | ignite.any(axis=1)
 
 
 def _mark_released(run: _Run, gi: np.ndarray, rj: np.ndarray, rb: np.ndarray) -> None:
@@ -305,6 +309,7 @@ def _settle(run: _Run, gi: np.ndarray, k, aux: Aux, ev):
         rj, rb = events.apply(due[rows], mode_c, run.lay)
         run.mode.put(ci, mode_c)
         _mark_released(run, ci, rj, rb)
+        _scheduled_actions(run, ci)
         kc, auxc, evc = run.end_eval(run.t[ci], run.y[ci], mode_c, run.params.take(ci))
         k, ev = k.copy(), ev.copy()
         k[rows], ev[rows] = kc, evc

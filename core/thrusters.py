@@ -10,22 +10,25 @@ from core.model import Model
 from core.tables import interp
 
 
-def loads(kin: Kinematics, t: np.ndarray, model: Model, params: dict,
-          start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body forces and torques (B, N, 3); ``start (B, T)`` start times (inf: not yet known)."""
+def loads(kin: Kinematics, t: np.ndarray, model: Model, params: dict, start: np.ndarray,
+          started: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body forces and torques (B, N, 3) of the thrusters ``started (B, T)`` at ``start``.
+
+    Starting is a mode switched between steps, so a step that ends at the start instant
+    integrates no thrust, whatever its last stage evaluates.
+    """
     body = model.thruster_body
-    tau = t[:, None] - start
-    on = (tau >= 0.0) & params["thruster_enabled"]
-    thrust = np.where(on, interp(np.where(on, tau, 0.0), params["thruster_time"],
-                                 params["thruster_force"]), 0.0)
+    on = started & params["thruster_enabled"]
+    tau = np.where(on, np.maximum(t[:, None] - start, 0.0), 0.0)
+    thrust = np.where(on, interp(tau, params["thruster_time"], params["thruster_force"]), 0.0)
     p = points(kin, body, params["thruster_point"], params["body_cg"])
     d_W = body_axes(kin, body, params["thruster_direction"])
     return body_loads(kin, body, p.p_W, thrust[..., None] * d_W)
 
 
-def burning(t: np.ndarray, params: dict, start: np.ndarray) -> np.ndarray:
+def burning(t: np.ndarray, params: dict, start: np.ndarray, started: np.ndarray) -> np.ndarray:
     """``(B, T)`` bool: started and not yet at a zero tail beyond its table."""
     tau = t[:, None] - start
     tail = params["thruster_force"][..., -1] != 0.0
     within = tau < params["thruster_t_last"]
-    return params["thruster_enabled"] & (tau >= -1e-12) & (within | tail)
+    return params["thruster_enabled"] & started & (within | tail)
