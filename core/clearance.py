@@ -39,14 +39,18 @@ def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarr
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e, f = _dot(d1, d1), _dot(d2, d2), _dot(d2, r)
     c, b = _dot(d1, r), _dot(d1, d2)
-    denom = a * e - b * b
     tiny = 1e-300
+    denom = a * e - b * b
     s = np.where(denom > 1e-12 * a * e, np.clip((b * f - c * e) / np.maximum(denom, tiny), 0.0, 1.0), 0.0)
     t = (b * s + f) / np.maximum(e, tiny)
     # t outside [0, 1]: clamp it and recompute s for that end
     s = np.where(t < 0.0, np.clip(-c / np.maximum(a, tiny), 0.0, 1.0),
                  np.where(t > 1.0, np.clip((b - c) / np.maximum(a, tiny), 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
+    # degenerate segments (points)
+    point1, point2 = a <= 1e-24, e <= 1e-24
+    s = np.where(point1, 0.0, np.where(point2, np.clip(-c / np.maximum(a, tiny), 0.0, 1.0), s))
+    t = np.where(point2, 0.0, np.where(point1, np.clip(f / np.maximum(e, tiny), 0.0, 1.0), t))
     return np.linalg.norm(p1 + s[..., None] * d1 - p2 - t[..., None] * d2, axis=-1)
 
 

@@ -142,7 +142,7 @@ def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np
     lam = lam.reshape(B, L, 6)
     force = np.linalg.norm(np.einsum("blk,blki->bli", lam[..., :3], jr.axes[:, :, :3]), axis=-1)
     moment = np.linalg.norm(np.einsum("blk,blki->bli", lam[..., 3:], jr.axes[:, :, 3:]), axis=-1)
-    blocked = static_row_mask(model)[None]
+    blocked = static_row_mask(model)[None] & mode.joint_engaged[:, :, None]
     drift = np.linalg.norm(np.where(blocked[..., :3], jr.g[..., :3], 0.0), axis=-1)
     drift_rot = np.linalg.norm(np.where(blocked[..., 3:], jr.g[..., 3:], 0.0), axis=-1)
     return (force, moment, drift, drift_rot, jr.travel, jr.angle), redundant

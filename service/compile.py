@@ -312,9 +312,9 @@ def _clearance(sc: Scenario, V: Values, P: dict, body_index: dict) -> ClearanceM
     per_kind: dict[str, dict[str, list]] = {k: {"pair": [], "bodies": []} for k in ("ps", "pc", "pt", "cc")}
     arrays: dict[str, dict[str, list]] = {k: {} for k in per_kind}
 
-    def add(kind: str, pair: int, b1: int, b2: int, n: int, **cols: np.ndarray) -> None:
+    def add(kind: str, pair: int, body1: int, body2: int, n: int, **cols: np.ndarray) -> None:
         per_kind[kind]["pair"] += [pair] * n
-        per_kind[kind]["bodies"] += [(b1, b2)] * n
+        per_kind[kind]["bodies"] += [(body1, body2)] * n
         for name, arr in cols.items():
             arrays[kind].setdefault(name, []).append(arr)
 
