@@ -15,7 +15,7 @@ from core import clearance as clr
 from core import quaternion as quat
 from core.model import AXES, JOINT_FREEDOMS, ClearanceModel, Model, Params, rotation_rows
 from service.scenario import (Bushing, Capsule, Euler321, Pusher, Ring, Scenario, Sphere, Spring,
-                              StartAfter, Thruster, Tube, inertia_matrix)
+                              StartAfter, Thruster, inertia_matrix)
 
 
 class Values:

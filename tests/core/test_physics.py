@@ -9,9 +9,7 @@ import numpy as np
 import pytest
 
 from core import quaternion as quat
-from service.compile import compile_scenario
-from service.validation import validate
-from tests.helpers import body, energy, history_states, momenta, run, two_bodies
+from tests.helpers import energy, history_states, momenta, run, two_bodies
 
 WELD = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld"}
 

@@ -1,0 +1,103 @@
+"""Engine throughput: samples per second per core, against scipy's solve_ivp one sample at a time.
+
+    python bench/engine.py [--sizes 1,1000,10000] [--baseline 3]
+
+Scenario: examples/stage_skirt.yaml (two bodies, weld released at 0.05 s, four kick-off springs,
+2 s). The baseline integrates the same right-hand side one sample at a time with DOP853
+(rtol 1e-9), stopping at every event with solve_ivp's terminal events; the reference is the
+same driver at rtol 1e-13. Accuracy is reported for the separation velocity and the upper
+stage's tip-off rate q_end. Peak memory is the process's max RSS after each batch size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import examples
+from core import events
+from core.dynamics import Mode, point_separation, rhs
+from core.simulate import simulate
+from service.compile import compile_scenario
+from service.validation import load
+
+
+def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
+    """One sample, event by event: returns the end state (N, 13)."""
+    N = model.n_body
+    from core.bodies import initial_state
+    y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
+                      params["stack_quaternion"], params["stack_rate"])[0]
+    lay = events.layout(model, params["pusher_kinks"].shape[-1])
+    mode = Mode(np.ones((1, model.n_joint), bool), params["spring_enabled"].copy(), params["pusher_enabled"].copy(),
+                params["bushing_enabled"].copy(), np.full((1, 0), np.inf), np.zeros((1, 0), bool))
+    t = 0.0
+    release = params["joint_release_at"][0]
+    while t < model.t_end - 1e-12:
+        nxt = min([model.t_end] + [r for r, e in zip(release, mode.joint_engaged[0]) if e and r > t + 1e-12])
+
+        def f(tt, yy):
+            return rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params, want_aux=False)[0].ravel()
+
+        def column(e):
+            def g(tt, yy):
+                aux = rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params)[1]
+                return events.values(aux, mode, params, model, lay)[0, e]
+            g.terminal, g.direction = True, -1
+            return g
+
+        cols = [e for e in range(lay.n) if not lay.kink[e]]
+        sol = solve_ivp(f, (t, nxt), y.ravel(), method="DOP853", rtol=rtol, atol=rtol * 1e-3,
+                        events=[column(e) for e in cols])
+        y, t = sol.y[:, -1].reshape(N, 13).copy(), sol.t[-1]
+        y[:, 6:10] /= np.linalg.norm(y[:, 6:10], axis=-1, keepdims=True)
+        fired = np.zeros((1, lay.n), bool)
+        for e, te in zip(cols, sol.t_events):
+            fired[0, e] = len(te) > 0
+        events.apply(fired, mode, lay)
+        if abs(t - nxt) < 1e-12:
+            mode.joint_engaged[0] &= ~(release <= t + 1e-12)
+    return y
+
+
+def metrics(model, params, y):
+    loc = params["joint_location"]
+    sep, rate = point_separation(y[None] if y.ndim == 2 else y, model.joint_body_a, model.joint_body_b, loc, params["body_cg"])
+    return rate[:, 0], (y[None] if y.ndim == 2 else y)[:, 1, 11]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="1,1000,10000")
+    ap.add_argument("--baseline", type=int, default=3, help="samples run through solve_ivp")
+    args = ap.parse_args()
+    sc = load(examples.path("stage_skirt.yaml"))
+    model1, params1 = compile_scenario(sc, batch=1)
+    ref = solve_ivp_run(model1, params1, 1e-13)
+    v_ref, q_ref = metrics(model1, params1, ref)
+    t0 = time.perf_counter()
+    for _ in range(args.baseline):
+        base = solve_ivp_run(model1, params1, 1e-9)
+    base_rate = args.baseline / (time.perf_counter() - t0)
+    v_b, q_b = metrics(model1, params1, base)
+    print(f"reference (DOP853 rtol 1e-13): separation velocity {v_ref[0]:.12g} m/s, tip-off q {q_ref[0]:.12g} rad/s")
+    print(f"baseline solve_ivp DOP853 rtol 1e-9: {base_rate:8.2f} samples/s;"
+          f" rel. error v {abs(v_b[0] / v_ref[0] - 1):.2e}, q {abs(q_b[0] / q_ref[0] - 1):.2e}")
+    for B in (int(s) for s in args.sizes.split(",")):
+        model, params = compile_scenario(sc, batch=B)
+        t0 = time.perf_counter()
+        res = simulate(model, params)
+        rate = B / (time.perf_counter() - t0)
+        v, q = metrics(model, params, res.y_end)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"jettison B={B:>7}: {rate:9.1f} samples/s ({rate / base_rate:6.1f}x baseline);"
+              f" rel. error v {np.abs(v / v_ref - 1).max():.2e}, q {np.abs(q / q_ref - 1).max():.2e};"
+              f" peak RSS {rss:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
