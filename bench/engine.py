@@ -20,6 +20,7 @@ from scipy.integrate import solve_ivp
 
 import examples
 from core import events
+from core.bodies import initial_state
 from core.dynamics import Mode, point_separation, rhs
 from core.simulate import simulate
 from service.compile import compile_scenario
@@ -29,7 +30,6 @@ from service.validation import load
 def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
     """One sample, event by event: returns the end state (N, 13)."""
     N = model.n_body
-    from core.bodies import initial_state
     y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
                       params["stack_quaternion"], params["stack_rate"])[0]
     lay = events.layout(model, params["pusher_kinks"].shape[-1])
@@ -65,9 +65,10 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
 
 
 def metrics(model, params, y):
-    loc = params["joint_location"]
-    sep, rate = point_separation(y[None] if y.ndim == 2 else y, model.joint_body_a, model.joint_body_b, loc, params["body_cg"])
-    return rate[:, 0], (y[None] if y.ndim == 2 else y)[:, 1, 11]
+    """Separation velocity and the upper stage's tip-off rate q of end states ``(B, N, 13)``."""
+    y = y.reshape((-1,) + y.shape[-2:])
+    _, rate = point_separation(y, model.joint_body_a, model.joint_body_b, params["joint_location"], params["body_cg"])
+    return rate[:, 0], y[:, 1, 11]
 
 
 def main() -> None:

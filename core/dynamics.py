@@ -96,11 +96,11 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         F += f
         T += tq
 
-    # Newton-Euler, inertial frame: I_W = R I_B R^T
+    # Newton-Euler, inertial frame; the gyroscopic torque w x I w is formed in body axes
     R = kin.R_WB
     inv_I_W = R @ params["body_inv_inertia"] @ np.swapaxes(R, -1, -2)
-    I_W = R @ params["body_inertia"] @ np.swapaxes(R, -1, -2)
-    gyro = -np.cross(kin.w_W, np.einsum("bnij,bnj->bni", I_W, kin.w_W))
+    gyro_B = -np.cross(kin.w_B, np.einsum("bnij,bnj->bni", params["body_inertia"], kin.w_B))
+    gyro = np.einsum("bnij,bnj->bni", R, gyro_B)
     du = np.empty((B, N, 6))
     du[..., :3] = F / mass[..., None]
     du[..., 3:] = np.einsum("bnij,bnj->bni", inv_I_W, T + gyro)

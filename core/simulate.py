@@ -101,8 +101,12 @@ class _Run:
         self.history = History()
 
     # -- evaluation on a subset ------------------------------------------------------------
-    def f(self, idx, mode, params):
+    def f(self, mode, params):
         return lambda t, y: rhs(t, y, mode, self.model, params, want_aux=False)[0]
+
+    def params_of(self, idx: np.ndarray) -> Params:
+        """The parameter block of the sorted sample indices ``idx``, uncopied for the whole batch."""
+        return self.params if len(idx) == self.B else self.params.take(idx)
 
     def end_eval(self, t, y, mode, params):
         k, aux = rhs(t, y, mode, self.model, params)
@@ -131,14 +135,14 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
         idx = np.flatnonzero(active)
         full = len(idx) == B
         sub = (lambda a: a) if full else (lambda a: a[idx])
-        p = params if full else params.take(idx)
+        p = run.params_of(idx)
         mode = run.mode if full else run.mode.take(idx)
         t0, y0, k0, ev0 = sub(run.t), sub(run.y), sub(k), sub(ev)
         h = _step_size(run, idx, t0, mode, p)
         t1 = t0 + h
         nxt = _next_times(run, idx, t0, mode, p)
         t1 = np.where(np.abs(t1 - nxt) <= run.tol, nxt, t1)
-        y1 = integrator.step(run.f(idx, mode, p), t0, y0, h, k0)
+        y1 = integrator.step(run.f(mode, p), t0, y0, h, k0)
         k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
         sign0 = np.where(run.lay.kink, np.sign(ev0), 1.0)
         live = sign0 * ev0 > 0.0
@@ -211,7 +215,7 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
     f_lo, f_hi = phi(ev0), phi(ev1[c])
     best = (y1[c], k1[c], _take_aux(aux1, c), ev1[c], t1[c])
     side = np.zeros(len(c), int)
-    f = run.f(c, mc, pc)
+    f = run.f(mc, pc)
     for _ in range(MAX_ROOT_ITER):
         done = (hi - lo) * h <= 1e-13 + 1e-12 * np.abs(t0)
         if done.all():
@@ -327,7 +331,7 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     run.m_max[gi] = np.maximum(run.m_max[gi], moment)
     run.drift[gi] = np.maximum(run.drift[gi], drift)
     if run.model.clearance.n_pair:
-        cl = clearance.evaluate(kinematics(run.y[gi]), run.model.clearance, run.params.take(gi))
+        cl = clearance.evaluate(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
         better = cl < run.cl_min[gi]
         run.cl_min[gi] = np.where(better, cl, run.cl_min[gi])
         run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])

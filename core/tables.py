@@ -21,19 +21,3 @@ def interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     f1 = np.take_along_axis(fp, i + 1, axis=-1)[..., 0]
     w = np.clip((x - x0) / (x1 - x0), 0.0, 1.0)
     return f0 + w * (f1 - f0)
-
-
-def pad(xs: list[list[float]], fs: list[list[float]]) -> tuple[np.ndarray, np.ndarray]:
-    """Stack ragged tables into ``(E, K)`` arrays, K >= 2, extending each past its end.
-
-    The extension repeats the last value, which the clamped interpolation would return anyway.
-    """
-    k = max([2] + [len(x) for x in xs])
-    X = np.empty((len(xs), k))
-    F = np.empty((len(xs), k))
-    for e, (x, f) in enumerate(zip(xs, fs)):
-        n = len(x)
-        X[e, :n], F[e, :n] = x, f
-        X[e, n:] = x[-1] + np.arange(1, k - n + 1)
-        F[e, n:] = f[-1]
-    return X, F

@@ -9,16 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from service.validation import ScenarioError
+from service.problems import ScenarioError
+from service.validation import load
 
 USAGE_ERROR = 2
-
-
-def _load(path: str):
-    from service.validation import load
-    if not Path(path).exists():
-        raise ScenarioError([type("P", (), {"__str__": lambda s: f"{path}: no such file"})()])
-    return load(path)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -29,7 +23,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if not args.scenario:
         print("jettison validate: give a SCENARIO or --schema", file=sys.stderr)
         return USAGE_ERROR
-    sc = _load(args.scenario)
+    sc = load(args.scenario)
     print(f"{args.scenario}: valid scenario {sc.name!r}: {len(sc.bodies)} bodies, {len(sc.joints)} joints,"
           f" {len(sc.forces)} force elements, {len(sc.clearance)} clearance pairs")
     return 0
@@ -41,7 +35,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from service.compile import compile_scenario
     from service.results import history_columns, sample_columns, scenario_meta
 
-    sc = _load(args.scenario)
+    sc = load(args.scenario)
     model, params = compile_scenario(sc, batch=1)
     res = simulate(model, params, history_samples=[0])
     out = Path(args.out)

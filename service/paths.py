@@ -12,18 +12,15 @@ from __future__ import annotations
 
 from typing import Any
 
+from service.problems import Problem
 from service.scenario import Bernoulli, Scenario
 
 _FIXED = {"name", "description", "simulation", "sampling", "criteria", "dispersions", "correlations"}
-_TEXT = {"name", "type", "model", "relative_to", "bodies", "body", "between", "after_release_of",
-         "integrator"}
 
 
 def _walk(node: Any, path: str, out: dict[str, Any]) -> None:
     if isinstance(node, dict):
         for k, v in node.items():
-            if k in _TEXT:
-                continue
             _walk(v, f"{path}.{k}" if path else k, out)
     elif isinstance(node, list):
         if node and all(isinstance(x, dict) and "name" in x for x in node):
@@ -65,10 +62,8 @@ def _neighbours(path: str, known: dict[str, Any]) -> str:
     return f" (valid paths near it: {shown})" if shown else ""
 
 
-def path_problems(sc: Scenario) -> list:
+def path_problems(sc: Scenario) -> list[Problem]:
     """Dispersion and correlation targets that do not resolve to a suitable scalar."""
-    from service.validation import Problem
-
     known = scalars(sc)
     out = []
     targets: dict[str, int] = {}

@@ -6,7 +6,7 @@ whole document (names resolve, no duplicates, step limits) live in ``service.val
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -286,44 +286,39 @@ class Joint(Strict):
 # -- force elements --------------------------------------------------------------------------
 
 class Curve(Strict):
+    """A force table against one breakpoint field (``breakpoints`` names it)."""
+
+    breakpoints: ClassVar[str]
+    pushes_only: ClassVar[bool] = False
     force: list[float]
 
-    def _check(self, x: list[float], name: str) -> None:
+    @model_validator(mode="after")
+    def _table(self) -> "Curve":
+        x, name = getattr(self, self.breakpoints), self.breakpoints
         if len(x) < 1 or len(x) != len(self.force):
             raise ValueError(f"{name} and force must have the same, non-zero length")
         if np.any(np.diff(x) <= 0):
             raise ValueError(f"{name}: must be strictly increasing")
+        if self.pushes_only and min(self.force) < 0:
+            raise ValueError("force: a pusher only pushes (force >= 0)")
+        return self
 
 
 class ForceVsExtension(Curve):
+    breakpoints: ClassVar[str] = "extension"
+    pushes_only: ClassVar[bool] = True
     extension: list[float]
-
-    @model_validator(mode="after")
-    def _ok(self) -> "ForceVsExtension":
-        self._check(self.extension, "extension")
-        if min(self.force) < 0:
-            raise ValueError("force: a pusher only pushes (force >= 0)")
-        return self
 
 
 class ForceVsTime(Curve):
+    breakpoints: ClassVar[str] = "time"
+    pushes_only: ClassVar[bool] = True
     time: list[float]
-
-    @model_validator(mode="after")
-    def _ok(self) -> "ForceVsTime":
-        self._check(self.time, "time")
-        if min(self.force) < 0:
-            raise ValueError("force: a pusher only pushes (force >= 0)")
-        return self
 
 
 class Thrust(Curve):
+    breakpoints: ClassVar[str] = "time"
     time: list[float]
-
-    @model_validator(mode="after")
-    def _ok(self) -> "Thrust":
-        self._check(self.time, "time")
-        return self
 
 
 class Spring(Strict):

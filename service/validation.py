@@ -7,14 +7,15 @@ unique names, references that resolve, supported clearance pairs, the step and s
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
 import yaml
 from pydantic import ValidationError
 
-from service.scenario import Bushing, Scenario, Thruster, StartAfter
+from service.paths import path_problems
+from service.problems import Problem, ScenarioError
+from service.scenario import Bushing, Scenario, StartAfter, Thruster
 
 MAX_STEPS = 1_000_000
 MAX_SAMPLES = 10_000_000
@@ -22,23 +23,6 @@ MAX_SAMPLES = 10_000_000
 _TAGS = {"spring", "pusher", "bushing", "thruster", "ring", "sphere", "capsule", "tube", "none",
          "uniform", "point_mass", "j2", "us1976", "constant", "normal", "triangular", "lognormal",
          "bernoulli", "choice"}
-
-
-@dataclass(frozen=True)
-class Problem:
-    path: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.path}: {self.message}" if self.path else self.message
-
-
-class ScenarioError(ValueError):
-    """An invalid scenario; ``problems`` lists every offending field."""
-
-    def __init__(self, problems: list[Problem]):
-        self.problems = problems
-        super().__init__("invalid scenario:\n" + "\n".join(f"  {p}" for p in problems))
 
 
 def format_path(loc: Iterable[Any]) -> str:
@@ -133,7 +117,7 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
             if kinds[0][0] == kinds[1][0]:
                 out.append(Problem(f"clearance[{i}].between", "both items are on the same body"))
             types = {kinds[0][1], kinds[1][1]}
-            if "tube" in types and types & {"capsule", "tube"} and types != {"tube", "ring"} and types != {"tube", "sphere"}:
+            if types in ({"tube"}, {"capsule", "tube"}):
                 out.append(Problem(f"clearance[{i}].between",
                                    f"unsupported pair {kinds[0][1]} / {kinds[1][1]}: a tube is checked"
                                    " against rings and spheres"))
@@ -156,8 +140,7 @@ def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLE
         raise ScenarioError(_from_pydantic(exc)) from None
     problems = semantic_problems(sc, max_steps, max_samples)
     if not problems:
-        from service.paths import path_problems   # dispersion targets resolve against the scenario
-        problems = path_problems(sc)
+        problems = path_problems(sc)   # dispersion targets resolve against a sound scenario
     if problems:
         raise ScenarioError(problems)
     return sc
@@ -165,7 +148,10 @@ def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLE
 
 def load_document(path: str | Path) -> Any:
     """Parse a YAML or JSON scenario file."""
-    text = Path(path).read_text()
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ScenarioError([Problem("", f"cannot read {path}: {exc.strerror}")]) from None
     try:
         if str(path).endswith(".json"):
             return json.loads(text)
