@@ -18,7 +18,7 @@ bodies:
     cg: [0, 0, 0]
     inertia: [3000, 12000, 12000, 0, 0, 0]
     geometry:
-      - {name: adapter, type: capsule, a: [1.0, 0, 0], b: [2.0, 0, 0], radius: 0.6}
+      - {name: adapter, type: tube, a: [1.0, 0, 0], b: [2.0, 0, 0], radius: 0.6}   # adapter shell
   - name: payload
     mass: 1000
     cg: [3.0, 0, 0]
@@ -43,4 +43,19 @@ simulation:
   t_end: 20.0
   dt: 1.0e-3
   history_every: 50
+dispersions:
+  - {target: bodies.upper_stage.mass, distribution: normal, sigma: 0.01, relative: true, truncate: 3}
+  - {target: bodies.payload.mass, distribution: normal, sigma: 0.005, relative: true, truncate: 3}
+  - {target: "bodies.payload.cg[0]", distribution: normal, sigma: 0.01}
+  - {target: "bodies.payload.cg[1]", distribution: uniform, low: -0.005, high: 0.005}
+  - {target: "bodies.payload.cg[2]", distribution: uniform, low: -0.005, high: 0.005}
+  - {target: "bodies.payload.inertia[1]", distribution: normal, sigma: 0.05, relative: true}
+  - {target: "bodies.payload.inertia[2]", distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.kickoff_spring.preload, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.kickoff_spring.stiffness, distribution: normal, sigma: 0.05, relative: true}
+  - {target: "forces.kickoff_spring.attach[1]", distribution: normal, sigma: 0.005}
+  - {target: forces.kickoff_spring.enabled, distribution: bernoulli, p: 0.001}
+  - {target: joints.interface_ring.release.at, distribution: triangular, low: -0.01, mode: 0, high: 0.02}
+correlations:
+  - {targets: [forces.kickoff_spring.preload, forces.kickoff_spring.stiffness], rho: 0.3}
 sampling: {method: random, samples: 1000, seed: 2}

@@ -50,4 +50,26 @@ simulation:
   integrator: rk4
   baumgarte_eta: 0.0
   history_every: 20
+dispersions:
+  # mass properties: 1 % mass, CG offsets of a few millimetres
+  - {target: bodies.lower_stage.mass, distribution: normal, sigma: 0.01, relative: true, truncate: 3}
+  - {target: bodies.upper_stage.mass, distribution: normal, sigma: 0.01, relative: true, truncate: 3}
+  - {target: "bodies.upper_stage.cg[0]", distribution: normal, sigma: 0.01}
+  - {target: "bodies.upper_stage.cg[1]", distribution: uniform, low: -0.005, high: 0.005}
+  - {target: "bodies.upper_stage.cg[2]", distribution: uniform, low: -0.005, high: 0.005}
+  - {target: "bodies.upper_stage.inertia[1]", distribution: normal, sigma: 0.03, relative: true}
+  # springs: 5 % preload and stiffness, preloads of one batch correlated; spring 3 may fail
+  - {target: forces.spring_1.preload, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.spring_2.preload, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.spring_3.preload, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.spring_4.preload, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.spring_1.stiffness, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.spring_4.stiffness, distribution: normal, sigma: 0.05, relative: true}
+  - {target: forces.spring_3.enabled, distribution: bernoulli, p: 0.02}
+  # release timing and the attitude rates handed over by the vehicle
+  - {target: joints.separation_plane.release.at, distribution: triangular, low: -0.002, mode: 0, high: 0.004}
+  - {target: "stack.angular_velocity[1]", distribution: normal, sigma: 0.005}
+  - {target: "stack.angular_velocity[2]", distribution: normal, sigma: 0.005}
+correlations:
+  - {targets: [forces.spring_1.preload, forces.spring_2.preload], rho: 0.5}
 sampling: {method: random, samples: 1000, seed: 1}

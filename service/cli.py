@@ -60,6 +60,53 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from service import campaign
+    from service.progress import Bar
+    from workers.cluster import Executor, connect
+
+    sc = with_sampling(load(args.scenario), args.samples, args.seed)
+    out = Path(args.out or f"out/{sc.name}")
+    with connect(args.scheduler, args.workers) as client:
+        head = campaign.run(sc, out, Executor(client), chunk_size=args.chunk_size,
+                            ci_width=args.ci_width, on_progress=Bar())
+    print(headline_text(sc, head))
+    print(f"wrote {', '.join(t + '.parquet' for t in campaign.TABLES)} in {out}")
+    return 0
+
+
+def with_sampling(sc, samples: int | None, seed: int | None):
+    """``sc`` with the sample count and seed of the command line, validated again."""
+    from service.validation import validate
+    update = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
+    if not update:
+        return sc
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["sampling"].update(update)
+    return validate(doc)
+
+
+def _g(v) -> str:
+    return "n/a" if v is None or v != v else f"{v:.4g}"
+
+
+def headline_text(sc, head: dict) -> str:
+    """The closing table of ``jettison run``."""
+    r = head["recontact"]
+    c = head["clearance_min"]
+    lines = [f"campaign {sc.name!r}: {head['samples']} samples, {head['failed']} failed",
+             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {_g(r['p'])}  ({r['k']}/{r['n']}),"
+             f" 95% CI [{_g(r['ci_low'])}, {_g(r['ci_high'])}]",
+             f"  clearance_min  p0.135 {_g(c['p0_135'])} m   p50 {_g(c['p50'])} m   min {_g(c['min'])} m"]
+    for joint, loads in head["joint_loads_3sigma"].items():
+        lines.append(f"  3-sigma (p99.865) {joint}: force {_g(loads.get('joint_force_p99_865'))} N,"
+                     f" moment {_g(loads.get('joint_moment_p99_865'))} N m")
+    if head["sensitivity"]:
+        lines.append("  clearance_min is most sensitive to: " + ", ".join(
+            f"{s['input']} ({s['spearman']:+.2f})" for s in head["sensitivity"][:3]))
+    return "\n".join(lines)
+
+
 def cmd_examples(args: argparse.Namespace) -> int:
     import examples
     out = Path(args.out)
@@ -68,6 +115,13 @@ def cmd_examples(args: argparse.Namespace) -> int:
         (out / name).write_text(examples.path(name).read_text())
         print(out / name)
     return 0
+
+
+def positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -81,6 +135,16 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--out", required=True)
     s.set_defaults(fn=cmd_simulate)
+    r = sub.add_parser("run", help="run a Monte-Carlo campaign and write its tables")
+    r.add_argument("scenario")
+    r.add_argument("-n", "--samples", type=int, help="sample count (default: the scenario's sampling.samples)")
+    r.add_argument("--seed", type=int, help="seed (default: the scenario's sampling.seed)")
+    r.add_argument("--out", help="output directory (default: out/<scenario name>)")
+    r.add_argument("--scheduler", help="address of a dask scheduler (default: $JETTISON_SCHEDULER, else a local cluster)")
+    r.add_argument("--chunk-size", type=positive, default=1024, help="samples per task (default 1024)")
+    r.add_argument("--workers", type=positive, help="local cluster worker processes (default: one per core)")
+    r.add_argument("--ci-width", type=float, help="stop once the 95%% interval on P(recontact) is narrower than this")
+    r.set_defaults(fn=cmd_run)
     e = sub.add_parser("examples", help="write the bundled example scenarios")
     e.add_argument("--out", default="examples")
     e.set_defaults(fn=cmd_examples)

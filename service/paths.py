@@ -12,9 +12,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from service.problems import Problem
 from service.scenario import Bernoulli, Scenario
 
+_STRUCTURAL = {"count"}   # ring point counts fix array shapes
 _FIXED = {"name", "description", "simulation", "sampling", "criteria", "dispersions", "correlations"}
 
 
@@ -53,6 +56,16 @@ def scalars(sc: Scenario) -> dict[str, Any]:
     return out
 
 
+def correlation_matrix(sc: Scenario) -> np.ndarray:
+    """``(D, D)`` correlation of the dispersions' normal scores (identity where not given)."""
+    order = {d.target: k for k, d in enumerate(sc.dispersions)}
+    C = np.eye(len(order))
+    for c in sc.correlations:
+        a, b = (order[t] for t in c.targets)
+        C[a, b] = C[b, a] = c.rho
+    return C
+
+
 def _neighbours(path: str, known: dict[str, Any]) -> str:
     head = path.rsplit(".", 1)[0].split("[")[0]
     near = sorted(p for p in known if p.startswith(head + ".") or p.startswith(head + "["))
@@ -69,6 +82,9 @@ def path_problems(sc: Scenario) -> list[Problem]:
     targets: dict[str, int] = {}
     for i, d in enumerate(sc.dispersions):
         where = f"dispersions[{i}].target"
+        if d.target.rsplit(".", 1)[-1] in _STRUCTURAL and d.target in known:
+            out.append(Problem(where, f"{d.target!r} sets the model's structure and cannot be dispersed"))
+            continue
         if d.target not in known:
             out.append(Problem(where, f"no scalar at {d.target!r}{_neighbours(d.target, known)}"))
             continue
@@ -82,10 +98,38 @@ def path_problems(sc: Scenario) -> list[Problem]:
             out.append(Problem(where, f"{d.target!r}: {need}"))
         if getattr(d, "relative", False) and not is_bool and known[d.target] == 0:
             out.append(Problem(f"dispersions[{i}].relative", f"{d.target!r} has a nominal of 0"))
+    seen: dict[frozenset, int] = {}
     for i, c in enumerate(sc.correlations):
         for k, t in enumerate(c.targets):
             if t not in targets:
                 out.append(Problem(f"correlations[{i}].targets[{k}]", f"{t!r} is not a dispersed target"))
         if c.targets[0] == c.targets[1]:
             out.append(Problem(f"correlations[{i}].targets", "a target cannot correlate with itself"))
+        pair = frozenset(c.targets)
+        if pair in seen:
+            out.append(Problem(f"correlations[{i}].targets", f"this pair is already correlated by correlations[{seen[pair]}]"))
+        seen.setdefault(pair, i)
+    if sc.correlations and not out:
+        ev = np.linalg.eigvalsh(correlation_matrix(sc))
+        if ev.min() <= 1e-12:
+            out.append(Problem("correlations", "the correlation matrix is not positive definite"
+                               f" (smallest eigenvalue {ev.min():.3g})"))
     return out
+
+
+def unit_of(path: str) -> str:
+    """Unit of the scalar at ``path``, from its field name (SPEC 1: SI, angles named ``_deg``)."""
+    leaf = path.rsplit(".", 1)[-1]
+    if leaf.startswith(("stiffness[", "damping[")) and int(leaf[-2]) >= 3:     # bushing rotations
+        return {"stiffness": "N m/rad", "damping": "N m s/rad"}[leaf.split("[")[0]]
+    return _UNITS.get(leaf.split("[")[0], "")
+
+
+_UNITS = {"mass": "kg", "cg": "m", "inertia": "kg m^2", "position": "m", "velocity": "m/s",
+          "angular_velocity": "rad/s", "location": "m", "attach": "m", "at": "s", "force_limit": "N",
+          "moment_limit": "N m", "travel_limit": "m", "angle_limit_deg": "deg", "preload": "N",
+          "stiffness": "N/m", "stroke": "m", "damping": "N s/m", "force": "N", "time": "s",
+          "extension": "m", "delay": "s", "radius": "m", "roll_deg": "deg", "pitch_deg": "deg",
+          "yaw_deg": "deg", "mu": "m^3/s^2", "density": "kg/m^3", "speed_of_sound": "m/s",
+          "area": "m^2", "length": "m", "a": "m", "b": "m", "center": "m", "origin_altitude": "m",
+          "moment_point": "m"}

@@ -58,3 +58,32 @@ def momenta(y: np.ndarray, mass: np.ndarray, inertia: np.ndarray) -> tuple[np.nd
 def energy(y: np.ndarray, mass: np.ndarray, inertia: np.ndarray) -> np.ndarray:
     v, w = y[..., 3:6], y[..., 10:13]
     return 0.5 * (mass[None] * (v * v).sum(-1)).sum(-1) + 0.5 * np.einsum("kni,nij,knj->k", w, inertia, w)
+
+
+def kickoff_campaign(samples: int = 400, seed: int = 7, p_fail: float = 0.1, method: str = "random",
+                     t_end: float = 0.3, dispersions: list | None = None) -> dict:
+    """A campaign whose answer is known: recontact exactly when the kick-off spring fails.
+
+    A 100 N thruster on b pushes it towards a; the weld releases at 0.02 s (normal, sigma 2 ms).
+    With its 2000 N spring, b leaves at about 1.6 m/s and cannot come back within ``t_end``; with
+    the spring failed (bernoulli ``p_fail``) b closes the 5 mm gap at 0.25 m/s^2 and overlaps a
+    by about 5 mm at 0.3 s. The release time, a normal input, is also the metric
+    ``joint_release_time.j``.
+    """
+    weld = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld", "release": {"at": 0.02}}
+    spring = {"name": "kick", "type": "spring", "bodies": ["a", "b"], "attach": [0.0, 0.0, 0.0], "direction": [1, 0, 0],
+              "preload": 2000.0, "stiffness": 5000.0, "stroke": 0.1}
+    thrust = {"name": "push_back", "type": "thruster", "body": "b", "point": [1.2, 0.1, -0.05],
+              "direction": [-1, 0, 0], "thrust": {"time": [0.0, 10.0], "force": [100.0, 100.0]}}
+    doc = two_bodies([weld], [spring, thrust], t_end=t_end, history_every=10)
+    doc["bodies"][0]["geometry"] = [{"name": "face", "type": "sphere", "center": [-0.5, 0, 0], "radius": 0.5}]
+    doc["bodies"][1]["geometry"] = [{"name": "base", "type": "sphere", "center": [0.505, 0, 0], "radius": 0.5}]
+    doc["clearance"] = [{"name": "gap", "between": ["b.base", "a.face"]}]
+    doc["criteria"] = {"min_clearance": 0.0, "joint_force_limit": {"j": 1.0e6}}
+    doc["dispersions"] = dispersions if dispersions is not None else [
+        {"target": "forces.kick.enabled", "distribution": "bernoulli", "p": p_fail},
+        {"target": "joints.j.release.at", "distribution": "normal", "sigma": 0.002, "truncate": 3},
+        {"target": "bodies.b.mass", "distribution": "normal", "sigma": 0.02, "relative": True},
+    ]
+    doc["sampling"] = {"method": method, "samples": samples, "seed": seed}
+    return doc

@@ -68,3 +68,38 @@ def test_examples_command_writes_every_example(tmp_path):
     assert main(["examples", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == examples.names()
     assert {"stage_skirt.yaml", "payload_kickoff.yaml", "composite_orbit.yaml", "lea_pusher.yaml"} <= set(examples.names())
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-n", "0"], "sampling.samples: Input should be greater than or equal to 1"),
+    (["-n", "20000000"], "sampling.samples: 20000000 is over the limit"),
+    (["--seed", "-3"], "sampling.seed: Input should be greater than or equal to 0"),
+])
+def test_run_rejects_bad_sampling_with_exit_2(tmp_path, capsys, args, message):
+    assert main(["run", str(examples.path("stage_skirt.yaml")), "--out", str(tmp_path), *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "samples.parquet").exists()
+
+
+def test_run_usage_errors_exit_2():
+    for args in (["--chunk-size", "0"], ["--chunk-size", "x"], []):
+        proc = subprocess.run([sys.executable, "-m", "service.cli", "run", *args,
+                               *(["x.yaml"] if args else [])], capture_output=True, text=True)
+        assert proc.returncode == 2, args
+
+
+def test_run_prints_progress_and_the_headline(tmp_path, capsys):
+    from tests.helpers import kickoff_campaign
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(kickoff_campaign(samples=1000, p_fail=0.5, t_end=0.3)))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "-n", "60", "--seed", "4", "--chunk-size", "30", "--workers", "1",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr()
+    assert "60/60 samples, 0 failed" in text.err
+    probs = pd.read_parquet(out / "probabilities.parquet").set_index("event")
+    k = probs.loc["recontact", "k"]
+    assert f"P(recontact < 0 m)  {k / 60:.4g}  ({k}/60)" in text.out
+    assert "3-sigma (p99.865) j: force" in text.out
+    meta = json.loads(pq.read_schema(out / "samples.parquet").metadata[b"scenario"])
+    assert meta["sampling"] == {"method": "random", "samples": 60, "seed": 4}

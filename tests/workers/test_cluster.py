@@ -1,0 +1,76 @@
+"""`jettison run` on a real dask scheduler and two worker processes on loopback, one of them killed."""
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+import yaml
+from distributed import Client
+
+from service.validation import validate
+from tests.helpers import kickoff_campaign
+from workers.chunk import Plan, run_chunk
+
+BIN = Path(sys.executable).parent
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def cluster():
+    addr = f"tcp://127.0.0.1:{free_port()}"
+    procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", addr.rsplit(":", 1)[1],
+                               "--no-dashboard"], stderr=subprocess.DEVNULL)]
+    try:
+        for i in range(2):     # no nanny: killing the process kills the worker, nothing restarts it
+            procs.append(subprocess.Popen([BIN / "dask", "worker", addr, "--nthreads", "1", "--no-nanny",
+                                           "--no-dashboard", "--name", f"w{i}"], stderr=subprocess.DEVNULL))
+        with Client(addr, timeout="60s") as c:
+            c.wait_for_workers(2, timeout=60)
+        yield addr, procs
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+def jettison(*args, env=None):
+    return subprocess.Popen([BIN / "jettison", *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, **(env or {})})
+
+
+def test_campaign_on_a_real_scheduler_survives_the_loss_of_a_worker(tmp_path, cluster):
+    addr, procs = cluster
+    doc = kickoff_campaign(samples=400, t_end=0.1)
+    path = tmp_path / "kickoff.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    reference = run_chunk(Plan.of(validate(doc)), 0, 400).samples     # one process, one batch
+
+    small = jettison("run", path, "-n", 80, "--chunk-size", 40, "--scheduler", addr, "--out", tmp_path / "small")
+    out, err = small.communicate(timeout=300)
+    assert small.returncode == 0, err
+    assert "campaign 'test': 80 samples, 0 failed" in out
+    assert pq.read_table(tmp_path / "small" / "samples.parquet").equals(reference.slice(0, 80))
+
+    big = jettison("run", path, "--chunk-size", 40, "--out", tmp_path / "big", env={"JETTISON_SCHEDULER": addr})
+    chunks = tmp_path / "big" / "chunks"
+    deadline = time.monotonic() + 120
+    while not list(chunks.glob("*/samples-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(list(chunks.glob("*/samples-*.parquet"))) < 10
+    procs[1].send_signal(signal.SIGKILL)            # worker w0 dies with chunks in flight
+    out, err = big.communicate(timeout=300)
+    assert big.returncode == 0, err
+    assert len(list(chunks.glob("*/samples-*.parquet"))) == 10
+    got = pq.read_table(tmp_path / "big" / "samples.parquet")
+    assert got.num_rows == 400 and got.equals(reference)       # nothing lost, nothing duplicated

@@ -1,0 +1,74 @@
+"""dask as a thin layer: connect to a cluster, ship a plan once, map chunks with stable keys.
+
+The only module of Jettison that imports dask. Task keys are functions of the campaign and the
+sample range (``jettison-chunk-<campaign>-<start>-<stop>``), so a chunk recomputed after a
+worker loss has the same key and yields the same rows, never a duplicate.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+
+from distributed import Client, LocalCluster, as_completed
+
+from workers.chunk import Chunk, Plan, run_chunk
+
+SCHEDULER_ENV = "JETTISON_SCHEDULER"
+
+
+@contextmanager
+def connect(scheduler: str | None = None, n_workers: int | None = None) -> Iterator[Client]:
+    """A client of ``scheduler`` (or ``$JETTISON_SCHEDULER``), else of an in-process local cluster.
+
+    The local cluster runs one single-threaded worker process per core: the core is numpy-bound
+    and holds the GIL between kernels, so processes, not threads, give parallel speed.
+    """
+    address = scheduler or os.environ.get(SCHEDULER_ENV)
+    if address:
+        with Client(address, timeout="30s") as client:
+            yield client
+        return
+    n = n_workers or os.cpu_count() or 1
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=40) as cluster, Client(cluster) as client:
+        yield client
+
+
+class Executor:
+    """Runs the chunks of one campaign on a dask client."""
+
+    def __init__(self, client: Client, retries: int = 3):
+        self.client = client
+        self.retries = retries
+        self._futures: list = []
+
+    def chunks(self, plan: Plan, ranges: Sequence[tuple[int, int]]) -> Iterator[Chunk]:
+        """Yield the chunks of ``ranges`` as they finish (in no particular order)."""
+        if not ranges:
+            return
+        shipped = self.client.scatter(plan, broadcast=True, hash=True)
+        self._futures = [self.client.submit(run_chunk, shipped, a, b, key=chunk_key(plan, a, b),
+                                            retries=self.retries, pure=False) for a, b in ranges]
+        try:
+            for fut in as_completed(self._futures):
+                chunk = fut.result()
+                fut.release()
+                yield chunk
+        finally:
+            self.cancel()
+
+    def cancel(self) -> None:
+        """Drop the chunks not yet gathered (an early stop or a cancelled campaign)."""
+        if self._futures:
+            self.client.cancel(self._futures)
+            self._futures = []
+
+    def call(self, fn, *args):
+        """Run one function on the cluster (the history re-runs) and return its value."""
+        return self.client.submit(fn, *args, pure=False).result()
+
+
+def chunk_key(plan: Plan, start: int, stop: int) -> str:
+    return f"jettison-chunk-{plan.campaign_id}-{start}-{stop}"
