@@ -1,1 +1,1 @@
-"""The FastAPI service."""
+"""The FastAPI service: ``create_app(settings)`` (``api.app``), routers per resource."""

@@ -90,9 +90,11 @@ def _tally(samples: pa.Table, min_clearance: float) -> _Tally:
 def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 1024,
         campaign_id: str | None = None, ci_width: float | None = None,
         on_progress: Callable[[Progress], None] | None = None,
-        should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
+        should_stop: Callable[[], bool] | None = None,
+        on_chunk: Callable[[int, int, int, int], None] | None = None) -> dict[str, Any]:
     """Run (or resume) the campaign of ``sc`` into ``out`` and return its headline statistics.
 
+    ``on_chunk(start, stop, n_ok, n_failed)`` is called for every chunk on disk, found or new.
     ``should_stop`` is polled after each chunk: when it answers True the campaign stops at once
     and :class:`Cancelled` is raised, leaving the finished chunks on disk.
     """
@@ -104,7 +106,9 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
     for a, b in ranges(sc.sampling.samples, chunk_size):
         fi, fs = _files(folder, a, b)
         if fi.exists() and fs.exists():
-            tallies[a] = _tally(pq.read_table(fs, columns=["status", "clearance_min"]), sc.criteria.min_clearance)
+            tallies[a] = t = _tally(pq.read_table(fs, columns=["status", "clearance_min"]), sc.criteria.min_clearance)
+            if on_chunk:
+                on_chunk(a, b, t.n_ok, t.failed)
         else:
             todo.append((a, b))
     prog = Progress(sc.sampling.samples, done=sum(t.n_ok + t.failed for t in tallies.values()),
@@ -112,6 +116,8 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
     if on_progress:
         on_progress(prog)
     stop_at = _prefix_end(tallies, chunk_size, ci_width)
+    if should_stop is not None and should_stop():
+        raise Cancelled(f"campaign {plan.campaign_id} cancelled before it started")
     if stop_at is None and todo:
         for chunk in runner.chunks(plan, todo):
             fi, fs = _files(folder, chunk.start, chunk.stop)
@@ -119,6 +125,8 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
             parquet.write(fs, chunk.samples)
             t = _tally(chunk.samples, sc.criteria.min_clearance)
             tallies[chunk.start] = t
+            if on_chunk:
+                on_chunk(chunk.start, chunk.stop, t.n_ok, t.failed)
             prog.done += t.n_ok + t.failed
             prog.failed += t.failed
             if on_progress:

@@ -107,6 +107,70 @@ def headline_text(sc, head: dict) -> str:
     return "\n".join(lines)
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from api.app import create_app
+    from service.settings import Settings
+    uvicorn.run(create_app(Settings()), host=args.host, port=args.port, log_level="warning")
+    return 0
+
+
+def _client(args: argparse.Namespace):
+    from service.client import Client
+    return Client(args.server)
+
+
+def _bar_of(status: dict):
+    from service.campaign import Progress
+    p = status["progress"]
+    return Progress(total=p["total"], done=p["done"], failed=p["failed"])
+
+
+def cmd_submit(args: argparse.Namespace) -> int:
+    from service.validation import load_document
+    doc = load_document(args.scenario)
+    with _client(args) as client:
+        acc = client.submit(doc, args.idempotency_key)
+        print(f"campaign {acc['id']} {acc['status']}: {client.server}{acc['links']['self']}")
+        return _watch(client, acc["id"]) if args.wait else 0
+
+
+def _watch(client, cid: str) -> int:
+    from service.progress import Bar
+    bar = Bar()
+    st = client.wait(cid, on_status=lambda s: bar(_bar_of(s)))
+    print(f"campaign {cid} {st['status']}" + (f": {st['error']}" if st.get("error") else ""))
+    return 0 if st["status"] == "succeeded" else 1
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    with _client(args) as client:
+        if args.watch:
+            return _watch(client, args.id)
+        st = client.status(args.id)
+    p = st["progress"]
+    print(f"campaign {st['id']} {st['name']!r}: {st['status']}, {p['done']}/{p['total']} samples, {p['failed']} failed")
+    if st.get("headline"):
+        r = st["headline"]["recontact"]
+        print(f"  P(recontact) {_g(r['p'])}, 95% CI [{_g(r['ci_low'])}, {_g(r['ci_high'])}]")
+    return 0
+
+
+def cmd_download(args: argparse.Namespace) -> int:
+    with _client(args) as client:
+        for path in client.download(args.id, args.out or f"out/{args.id}"):
+            print(path)
+    return 0
+
+
+def cmd_cancel(args: argparse.Namespace) -> int:
+    with _client(args) as client:
+        st = client.cancel(args.id)
+    print(f"campaign {st['id']}: {st['status']}" + (" (stops at its next chunk)" if st["status"] == "running" else ""))
+    return 0
+
+
 def cmd_examples(args: argparse.Namespace) -> int:
     import examples
     out = Path(args.out)
@@ -145,6 +209,31 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=positive, help="local cluster worker processes (default: one per core)")
     r.add_argument("--ci-width", type=float, help="stop once the 95%% interval on P(recontact) is narrower than this")
     r.set_defaults(fn=cmd_run)
+    sv = sub.add_parser("serve", help="run the REST service (settings from JETTISON_* variables)")
+    sv.add_argument("--host", default="127.0.0.1")
+    sv.add_argument("--port", type=int, default=8000)
+    sv.set_defaults(fn=cmd_serve)
+    server_help = "service URL (default: $JETTISON_SERVER, else http://127.0.0.1:8000)"
+    sb = sub.add_parser("submit", help="queue a campaign on a server")
+    sb.add_argument("scenario")
+    sb.add_argument("--server", help=server_help)
+    sb.add_argument("--wait", action="store_true", help="watch it to the end (exit 1 unless it succeeds)")
+    sb.add_argument("--idempotency-key", help="resubmitting with the same key returns the same campaign")
+    sb.set_defaults(fn=cmd_submit)
+    st = sub.add_parser("status", help="a campaign's status and progress")
+    st.add_argument("id")
+    st.add_argument("--server", help=server_help)
+    st.add_argument("--watch", action="store_true", help="a progress bar until it finishes")
+    st.set_defaults(fn=cmd_status)
+    dl = sub.add_parser("download", help="download a finished campaign's tables")
+    dl.add_argument("id")
+    dl.add_argument("--server", help=server_help)
+    dl.add_argument("--out", help="directory (default out/<id>)")
+    dl.set_defaults(fn=cmd_download)
+    cn = sub.add_parser("cancel", help="cancel a campaign")
+    cn.add_argument("id")
+    cn.add_argument("--server", help=server_help)
+    cn.set_defaults(fn=cmd_cancel)
     e = sub.add_parser("examples", help="write the bundled example scenarios")
     e.add_argument("--out", default="examples")
     e.set_defaults(fn=cmd_examples)
@@ -158,6 +247,12 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"{getattr(args, 'scenario', '')}: {exc}", file=sys.stderr)
         return USAGE_ERROR
+    except Exception as exc:
+        from service.client import ServiceError
+        if isinstance(exc, ServiceError) or type(exc).__module__.startswith("httpx"):
+            print(f"jettison {args.command}: {exc}", file=sys.stderr)
+            return 1
+        raise
 
 
 if __name__ == "__main__":

@@ -1,0 +1,63 @@
+"""Domain errors to HTTP statuses, in one place (``HTTPException`` appears nowhere else)."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from service.lifecycle import InvalidTransition
+from service.problems import ScenarioError
+from service.store import IdempotencyConflict, NotFound
+from service.validation import format_path
+
+
+class NotReady(Exception):
+    """The campaign's tables are not written yet."""
+
+
+class Unauthorized(Exception):
+    """Missing or wrong bearer token."""
+
+
+class TooLarge(Exception):
+    """The request body is over the configured limit."""
+
+
+def _json(status: int, detail: str, problems: list[dict] | None = None, headers: dict | None = None) -> JSONResponse:
+    return JSONResponse({"detail": detail, "problems": problems or []}, status_code=status, headers=headers)
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(ScenarioError)
+    async def _scenario(_: Request, exc: ScenarioError):
+        return _json(422, "invalid scenario", [{"field": p.path, "message": p.message} for p in exc.problems])
+
+    @app.exception_handler(RequestValidationError)
+    async def _request(_: Request, exc: RequestValidationError):
+        problems = [{"field": format_path(list(e["loc"])), "message": e["msg"]} for e in exc.errors()]
+        return _json(422, "invalid request", problems)
+
+    @app.exception_handler(NotFound)
+    async def _missing(_: Request, exc: NotFound):
+        return _json(404, str(exc))
+
+    @app.exception_handler(NotReady)
+    async def _not_ready(_: Request, exc: NotReady):
+        return _json(409, str(exc))
+
+    @app.exception_handler(InvalidTransition)
+    async def _transition(_: Request, exc: InvalidTransition):
+        return _json(409, str(exc))
+
+    @app.exception_handler(IdempotencyConflict)
+    async def _idem(_: Request, exc: IdempotencyConflict):
+        return _json(409, str(exc))
+
+    @app.exception_handler(Unauthorized)
+    async def _auth(_: Request, exc: Unauthorized):
+        return _json(401, str(exc), headers={"WWW-Authenticate": "Bearer"})
+
+    @app.exception_handler(TooLarge)
+    async def _large(_: Request, exc: TooLarge):
+        return _json(413, str(exc))

@@ -1,0 +1,80 @@
+import re
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Header, Query, Response
+from fastapi.responses import FileResponse
+
+from api.deps import RunnerDep, SettingsDep, StoreDep
+from api.errors import NotReady
+from api.schemas import Accepted, CampaignOut, CampaignPage, ErrorOut, campaign_out, links
+from service.campaign import TABLES
+from service.lifecycle import Status
+from service.results import scenario_meta
+from service.runner import campaign_dir
+from service.store import NotFound
+from service.validation import validate
+
+router = APIRouter(prefix="/campaigns", tags=["campaigns"])
+_ID = re.compile(r"[0-9a-f]{32}")
+ERRORS: dict[int | str, dict[str, Any]] = {404: {"model": ErrorOut}, 409: {"model": ErrorOut}}
+
+
+def _checked(cid: str) -> str:
+    if not _ID.fullmatch(cid):          # ids are uuid4 hex: nothing else reaches the store or the disk
+        raise NotFound(f"no campaign {cid!r}")
+    return cid
+
+
+@router.post("", status_code=202, responses={422: {"model": ErrorOut}, 409: {"model": ErrorOut}, 413: {"model": ErrorOut}})
+def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: RunnerDep,
+           doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2); its sampling gives N and the seed"),
+           idempotency_key: Annotated[str | None, Header(max_length=200)] = None) -> Accepted:
+    """Queue a campaign; the same ``Idempotency-Key`` with the same body returns the same campaign."""
+    sc = validate(doc, settings.max_steps, settings.max_samples)
+    request = sc.model_dump(mode="json", exclude_none=True)
+    sha = scenario_meta(sc, "")["scenario_sha256"]
+    c, _ = store.create(sc.name, request, sha, sc.sampling.samples, idempotency_key)
+    runner.poke()
+    response.headers["Location"] = f"/campaigns/{c.id}"
+    return Accepted(id=c.id, status=c.status, links=links(c, TABLES))
+
+
+@router.get("")
+def list_campaigns(store: StoreDep, limit: Annotated[int, Query(ge=1, le=500)] = 50,
+                   offset: Annotated[int, Query(ge=0, le=2**53)] = 0, status: Status | None = None) -> CampaignPage:
+    items, total = store.list(limit, offset, status)
+    return CampaignPage(items=[campaign_out(c, TABLES) for c in items], total=total, limit=limit, offset=offset)
+
+
+@router.get("/{cid}", responses=ERRORS)
+def get_campaign(cid: str, store: StoreDep) -> CampaignOut:
+    return campaign_out(store.get(_checked(cid)), TABLES)
+
+
+@router.get("/{cid}/{table}.parquet", response_class=FileResponse, responses=ERRORS)
+def download(cid: str, table: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
+    """One table of SPEC 8, streamed from disk; 409 until the campaign has succeeded."""
+    c = store.get(_checked(cid))
+    if table not in TABLES:
+        raise NotFound(f"no table {table!r}; tables are {', '.join(TABLES)}")
+    if c.status is not Status.succeeded:
+        raise NotReady(f"campaign {cid} is {c.status}; its tables are written when it succeeds")
+    return FileResponse(campaign_dir(settings, cid) / f"{table}.parquet", media_type="application/vnd.apache.parquet",
+                        filename=f"{table}.parquet")
+
+
+@router.post("/{cid}/cancel", status_code=202, responses=ERRORS)
+def cancel(cid: str, store: StoreDep, runner: RunnerDep) -> CampaignOut:
+    """Cancel a queued campaign at once, or stop a running one at its next chunk."""
+    c = store.cancel(_checked(cid))
+    runner.poke()
+    return campaign_out(c, TABLES)
+
+
+@router.delete("/{cid}", status_code=204, responses=ERRORS)
+def delete(cid: str, store: StoreDep, runner: RunnerDep) -> Response:
+    """Forget a campaign and its files (a running one is stopped first)."""
+    store.get(_checked(cid))
+    store.mark_deleted(cid)
+    runner.poke()
+    return Response(status_code=204)

@@ -1,0 +1,49 @@
+# Jettison: a dask scheduler, scalable dask workers and the API sharing one data volume.
+#   JETTISON_API_TOKEN=... docker compose up --scale worker=4
+services:
+  scheduler:
+    build: .
+    image: jettison:latest
+    command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--no-dashboard"]
+    ports:
+      - "8786:8786"
+    healthcheck:
+      test: ["CMD", "python", "-c", "import socket; socket.create_connection(('localhost', 8786), 2)"]
+      interval: 10s
+      timeout: 5s
+      retries: 5
+
+  worker:
+    image: jettison:latest
+    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--no-dashboard"]
+    depends_on:
+      scheduler:
+        condition: service_healthy
+    volumes:
+      - data:/data
+    deploy:
+      replicas: 2
+
+  api:
+    image: jettison:latest
+    command: ["jettison", "serve", "--host", "0.0.0.0", "--port", "8000"]
+    environment:
+      JETTISON_SCHEDULER: tcp://scheduler:8786
+      JETTISON_DATA_DIR: /data
+      JETTISON_API_TOKEN: ${JETTISON_API_TOKEN:?set JETTISON_API_TOKEN}
+      JETTISON_MAX_CONCURRENT: "2"
+    ports:
+      - "8000:8000"
+    volumes:
+      - data:/data
+    depends_on:
+      scheduler:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://localhost:8000/healthz', timeout=2)"]
+      interval: 10s
+      timeout: 5s
+      retries: 5
+
+volumes:
+  data:

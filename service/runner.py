@@ -1,0 +1,106 @@
+"""The runner: feeds queued campaigns to dask, records their chunks, finalises or fails them.
+
+A dispatcher thread starts queued campaigns (up to ``max_concurrent`` at once) in a thread pool;
+each runs :func:`service.campaign.run` into ``<data dir>/campaigns/<id>`` on the shared dask
+client. On start, campaigns left ``running`` by a stopped or killed service are requeued; their
+chunks on disk are kept and only the missing ones are computed. Stopping the runner leaves
+running campaigns ``running`` in the database, so the next start resumes them.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from service import campaign
+from service.lifecycle import Event, InvalidTransition, Status
+from service.settings import Settings
+from service.store import Store
+from service.validation import validate
+from workers.cluster import Executor
+
+log = logging.getLogger("jettison.runner")
+
+
+def campaign_dir(settings: Settings, cid: str) -> Path:
+    return Path(settings.data_dir) / "campaigns" / cid
+
+
+class Runner:
+    def __init__(self, store: Store, settings: Settings, client):
+        self.store, self.settings, self.client = store, settings, client
+        self._pool = ThreadPoolExecutor(settings.max_concurrent, thread_name_prefix="campaign")
+        self._active: set[str] = set()
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="dispatcher", daemon=True)
+
+    def start(self) -> None:
+        for c in self.store.with_status(Status.running):
+            self.store.apply(c.id, Event.requeue)
+            log.info("requeued campaign %s left running", c.id)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stopping.set()
+        self._wake.set()
+        self._thread.join()
+        self._pool.shutdown(wait=True)
+
+    def poke(self) -> None:
+        """Look for work now (a campaign was submitted or cancelled)."""
+        self._wake.set()
+
+    def _loop(self) -> None:
+        while not self._stopping.is_set():
+            for cid in self.store.deleted():
+                self._remove(cid)
+            while len(self._active) < self.settings.max_concurrent and not self._stopping.is_set():
+                c = self.store.next_queued()
+                if c is None:
+                    break
+                try:
+                    self.store.apply(c.id, Event.start)
+                except InvalidTransition:          # cancelled in between
+                    continue
+                with self._lock:
+                    self._active.add(c.id)
+                self._pool.submit(self._run, c.id)
+            self._wake.wait(0.5)
+            self._wake.clear()
+
+    def _should_stop(self, cid: str) -> bool:
+        return self._stopping.is_set() or self.store.get_any(cid).cancel_requested
+
+    def _run(self, cid: str) -> None:
+        try:
+            c = self.store.get_any(cid)
+            sc = validate(c.request, self.settings.max_steps, self.settings.max_samples)
+            head = campaign.run(
+                sc, campaign_dir(self.settings, cid), Executor(self.client), chunk_size=self.settings.chunk_size,
+                campaign_id=cid, should_stop=lambda: self._should_stop(cid),
+                on_progress=lambda p: self.store.progress(cid, p.done, p.failed),
+                on_chunk=lambda a, b, n_ok, n_failed: self.store.chunk_done(cid, a, b, n_ok, n_failed))
+            self.store.apply(cid, Event.succeed, headline=head)
+        except campaign.Cancelled:
+            if not self._stopping.is_set():
+                self.store.apply(cid, Event.cancel)
+        except Exception as exc:                   # noqa: BLE001 - recorded on the campaign, not raised
+            log.exception("campaign %s failed", cid)
+            if not self._stopping.is_set():
+                self.store.apply(cid, Event.fail, error=f"{type(exc).__name__}: {exc}")
+        finally:
+            with self._lock:
+                self._active.discard(cid)
+            self._wake.set()
+
+    def _remove(self, cid: str) -> None:
+        with self._lock:
+            if cid in self._active:
+                return
+        shutil.rmtree(campaign_dir(self.settings, cid), ignore_errors=True)
+        self.store.purge(cid)

@@ -1,0 +1,105 @@
+"""The service as real processes on loopback: `dask scheduler`, two `dask worker`s and `jettison serve`.
+
+A campaign is submitted over HTTP, polled, downloaded and read with pyarrow and duckdb; then the
+faults: a worker killed mid-campaign, and the service killed (SIGKILL) mid-campaign and
+restarted. Each campaign ends with samples.parquet equal to an undisturbed run of its request.
+"""
+
+import os
+import signal
+import subprocess
+import time
+
+import duckdb
+import httpx
+import pyarrow.parquet as pq
+import pytest
+
+from service.client import Client
+from service.validation import validate
+from tests.helpers import kickoff_campaign
+from tests.workers.test_cluster import BIN, cluster, free_port  # noqa: F401 - the cluster fixture
+from workers.chunk import Plan, run_chunk
+
+TOKEN = "e2e-token"
+
+
+def serve(data_dir, scheduler, port):
+    env = {**os.environ, "JETTISON_DATA_DIR": str(data_dir), "JETTISON_SCHEDULER": scheduler,
+           "JETTISON_API_TOKEN": TOKEN, "JETTISON_CHUNK_SIZE": "50"}
+    proc = subprocess.Popen([BIN / "jettison", "serve", "--port", str(port)], env=env, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
+                return proc
+        except httpx.TransportError:
+            time.sleep(0.1)
+    proc.kill()
+    raise AssertionError("the service did not come up")
+
+
+@pytest.fixture
+def service(tmp_path, cluster):  # noqa: F811
+    addr, procs = cluster
+    port = free_port()
+    holder = {"proc": serve(tmp_path / "data", addr, port)}
+    client = Client(f"http://127.0.0.1:{port}", token=TOKEN)
+    yield holder, client, procs, (tmp_path / "data", addr, port)
+    client.close()
+    holder["proc"].kill()
+    holder["proc"].wait()
+
+
+def chunk_files(data_dir, cid):
+    return list((data_dir / "campaigns" / cid / "chunks").glob("*/samples-*.parquet"))
+
+
+def wait_for_chunks(data_dir, cid, n, timeout=120):
+    deadline = time.monotonic() + timeout
+    while len(chunk_files(data_dir, cid)) < n and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+
+def test_submit_poll_download_and_survive_a_worker_and_a_service_kill(tmp_path, service):
+    holder, client, workers, (data_dir, addr, port) = service
+    doc = kickoff_campaign(samples=600, t_end=0.1)
+    reference = run_chunk(Plan.of(validate(doc)), 0, 600).samples
+
+    # undisturbed, then downloaded and read back by two readers
+    cid = client.submit(doc)["id"]
+    assert client.wait(cid, every=0.2)["status"] == "succeeded"
+    paths = client.download(cid, tmp_path / "dl")
+    assert {p.name for p in paths} >= {"samples.parquet", "summary.parquet"}
+    assert pq.read_table(tmp_path / "dl" / "samples.parquet").equals(reference)
+    k = duckdb.sql(f"select count(*) from read_parquet('{tmp_path / 'dl' / 'samples.parquet'}') where recontact"
+                   ).fetchall()[0][0]
+    assert k == reference.column("recontact").to_pylist().count(True)
+
+    # the service killed mid-campaign, then restarted: the campaign resumes from its chunks
+    doc2 = kickoff_campaign(samples=600, t_end=0.1, seed=8)
+    reference2 = run_chunk(Plan.of(validate(doc2)), 0, 600).samples
+    cid2 = client.submit(doc2)["id"]
+    wait_for_chunks(data_dir, cid2, 2)
+    assert len(chunk_files(data_dir, cid2)) < 12
+    holder["proc"].send_signal(signal.SIGKILL)
+    holder["proc"].wait()
+    kept = {p.name for p in chunk_files(data_dir, cid2)}
+    holder["proc"] = serve(data_dir, addr, port)
+    st = client.wait(cid2, every=0.2)
+    assert st["status"] == "succeeded" and st["progress"]["done"] == 600
+    assert kept <= {p.name for p in chunk_files(data_dir, cid2)}
+    client.download(cid2, tmp_path / "dl2", tables=("samples",))
+    got = pq.read_table(tmp_path / "dl2" / "samples.parquet")
+    assert got.num_rows == 600 and got.equals(reference2)           # nothing lost, nothing repeated
+
+    # a worker killed mid-campaign
+    doc3 = kickoff_campaign(samples=600, t_end=0.1, seed=9)
+    reference3 = run_chunk(Plan.of(validate(doc3)), 0, 600).samples
+    cid3 = client.submit(doc3)["id"]
+    wait_for_chunks(data_dir, cid3, 1)
+    assert len(chunk_files(data_dir, cid3)) < 12
+    workers[1].send_signal(signal.SIGKILL)
+    assert client.wait(cid3, every=0.2)["status"] == "succeeded"
+    client.download(cid3, tmp_path / "dl3", tables=("samples",))
+    assert pq.read_table(tmp_path / "dl3" / "samples.parquet").equals(reference3)

@@ -1,0 +1,170 @@
+"""The REST API over real HTTP (uvicorn on loopback, a real dask cluster): routes, auth, limits, SPEC 10."""
+
+import copy
+import io
+import json
+import time
+
+import pyarrow.parquet as pq
+import pytest
+
+from service.settings import Settings
+from tests.api.conftest import http, served
+from service.validation import validate
+from tests.helpers import kickoff_campaign
+from tests.service.test_validation import BASE, CASES
+from workers.chunk import Plan, run_chunk
+
+TOKEN = "s3cret-token"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.fixture(scope="module")
+def api(tmp_path_factory, client):
+    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), api_token=TOKEN, max_request_bytes=100_000,
+                        max_samples=5000, chunk_size=100, max_concurrent=1)
+    with served(settings, client) as url, http(url) as c:
+        yield c
+
+
+def wait(api, cid, until=("succeeded", "failed", "cancelled"), timeout=120):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        st = api.get(f"/campaigns/{cid}", headers=AUTH).json()
+        if st["status"] in until:
+            return st
+        time.sleep(0.1)
+    raise AssertionError(f"campaign {cid} still {st['status']}")
+
+
+def test_healthz_needs_no_token_and_the_rest_does(api):
+    assert api.get("/healthz").json() == {"status": "ok", "workers": 2}
+    r = api.get("/campaigns")
+    assert r.status_code == 401 and r.headers["www-authenticate"] == "Bearer"
+    assert api.get("/campaigns", headers={"Authorization": "Bearer wrong"}).status_code == 401
+    assert api.get("/campaigns", headers=AUTH).status_code == 200
+    assert api.post("/scenarios/validate", json=kickoff_campaign()).status_code == 401
+
+
+def test_a_campaign_over_http_gives_the_rows_of_a_direct_run(api):
+    doc = kickoff_campaign(samples=300, t_end=0.1)
+    r = api.post("/campaigns", json=doc, headers=AUTH)
+    assert r.status_code == 202
+    body = r.json()
+    assert r.headers["location"] == f"/campaigns/{body['id']}" and body["status"] == "queued"
+    st = wait(api, body["id"])
+    assert st["status"] == "succeeded" and st["progress"] == {"done": 300, "failed": 0, "total": 300}
+    assert st["started_at"] >= st["created_at"] and st["finished_at"] >= st["started_at"]
+    assert st["headline"]["samples"] == 300 and "recontact" in st["headline"]
+    got = api.get(st["links"]["tables"]["samples"], headers=AUTH)
+    assert got.status_code == 200
+    table = pq.read_table(io.BytesIO(got.content))
+    assert table.equals(run_chunk(Plan.of(validate(doc)), 0, 300).samples)
+    for name in ("inputs", "summary", "probabilities", "sensitivity", "histories"):
+        assert api.get(f"/campaigns/{body['id']}/{name}.parquet", headers=AUTH).status_code == 200
+
+
+def test_idempotency_key_returns_the_same_campaign(api):
+    doc = kickoff_campaign(samples=50, t_end=0.05)
+    a = api.post("/campaigns", json=doc, headers={**AUTH, "Idempotency-Key": "k-1"}).json()
+    b = api.post("/campaigns", json=doc, headers={**AUTH, "Idempotency-Key": "k-1"}).json()
+    assert a["id"] == b["id"]
+    other = copy.deepcopy(doc)
+    other["sampling"]["seed"] = 99
+    r = api.post("/campaigns", json=other, headers={**AUTH, "Idempotency-Key": "k-1"})
+    assert r.status_code == 409 and "different request" in r.json()["detail"]
+    wait(api, a["id"])
+
+
+def test_tables_are_409_until_done_then_cancel_and_delete(api):
+    slow = api.post("/campaigns", json=kickoff_campaign(samples=3000, t_end=0.3), headers=AUTH).json()
+    queued = api.post("/campaigns", json=kickoff_campaign(samples=20, t_end=0.05), headers=AUTH).json()
+    r = api.get(f"/campaigns/{queued['id']}/samples.parquet", headers=AUTH)
+    assert r.status_code == 409 and "queued" in r.json()["detail"]
+    assert api.post(f"/campaigns/{queued['id']}/cancel", headers=AUTH).json()["status"] == "cancelled"
+    wait(api, slow["id"], until=("running",))
+    assert api.post(f"/campaigns/{slow['id']}/cancel", headers=AUTH).status_code == 202
+    st = wait(api, slow["id"])
+    assert st["status"] == "cancelled" and st["progress"]["done"] < 3000
+    r = api.post(f"/campaigns/{slow['id']}/cancel", headers=AUTH)
+    assert r.status_code == 409 and "cancelled campaign cannot cancel" in r.json()["detail"]
+    assert api.delete(f"/campaigns/{slow['id']}", headers=AUTH).status_code == 204
+    assert api.get(f"/campaigns/{slow['id']}", headers=AUTH).status_code == 404
+
+
+def test_unknown_ids_and_tables_are_404_and_ids_cannot_traverse(api):
+    assert api.get("/campaigns/" + "0" * 32, headers=AUTH).status_code == 404
+    assert api.get("/campaigns/..%2F..%2Fjettison.sqlite", headers=AUTH).status_code == 404
+    assert api.get("/campaigns/" + "0" * 32 + "/samples.parquet", headers=AUTH).status_code == 404
+    done = api.get("/campaigns", params={"status": "succeeded"}, headers=AUTH).json()["items"][0]
+    assert api.get(f"/campaigns/{done['id']}/secrets.parquet", headers=AUTH).status_code == 404
+
+
+def test_list_is_paginated(api):
+    page = api.get("/campaigns", params={"limit": 2, "offset": 1}, headers=AUTH).json()
+    everything = api.get("/campaigns", headers=AUTH).json()
+    assert page["total"] == everything["total"] >= 3 and page["limit"] == 2
+    assert [c["id"] for c in page["items"]] == [c["id"] for c in everything["items"][1:3]]
+    assert api.get("/campaigns", params={"limit": 0}, headers=AUTH).status_code == 422
+
+
+def test_oversize_body_is_413(api):
+    doc = kickoff_campaign()
+    doc["description"] = "x" * 200_000
+    r = api.post("/campaigns", json=doc, headers=AUTH)
+    assert r.status_code == 413 and "limit of 100000 bytes" in r.json()["detail"]
+
+
+@pytest.mark.parametrize("label,mutate,path,text", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("route", ["/campaigns", "/scenarios/validate"])
+def test_every_bad_input_rule_is_422_with_its_field(api, route, label, mutate, path, text):
+    doc = copy.deepcopy(BASE)
+    mutate(doc)
+    before = api.get("/campaigns", headers=AUTH).json()["total"]
+    body = json.dumps(doc)           # allow_nan: the non-finite case sends Infinity, as JavaScript clients can
+    r = api.post(route, content=body, headers={**AUTH, "content-type": "application/json"})
+    assert r.status_code == 422
+    assert any(p["field"] == path and text in p["message"] for p in r.json()["problems"]), r.json()
+    assert api.get("/campaigns", headers=AUTH).json()["total"] == before       # nothing queued
+
+
+def test_limits_and_malformed_bodies_are_422(api):
+    doc = kickoff_campaign(samples=6000)
+    r = api.post("/campaigns", json=doc, headers=AUTH)
+    assert r.status_code == 422 and r.json()["problems"] == [
+        {"field": "sampling.samples", "message": "6000 is over the limit of 5000"}]
+    r = api.post("/campaigns", content=b"{not json", headers={**AUTH, "content-type": "application/json"})
+    assert r.status_code == 422
+    r = api.post("/campaigns", json=[1, 2], headers=AUTH)
+    assert r.status_code == 422 and r.json()["problems"][0]["field"] == "body"
+    assert api.post("/scenarios/validate", json=kickoff_campaign(), headers=AUTH).json()["valid"] is True
+
+
+def test_cli_client_submits_watches_downloads_and_cancels(api, tmp_path, capsys, monkeypatch):
+    import re
+
+    import yaml
+
+    from service.cli import main
+    url = str(api.base_url)
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(kickoff_campaign(samples=40, t_end=0.05)))
+    monkeypatch.delenv("JETTISON_API_TOKEN", raising=False)
+    assert main(["submit", str(path), "--server", url]) == 1
+    assert "401" in capsys.readouterr().err
+    monkeypatch.setenv("JETTISON_API_TOKEN", TOKEN)
+    assert main(["submit", str(path), "--server", url, "--wait"]) == 0
+    text = capsys.readouterr()
+    cid = re.search(r"campaign ([0-9a-f]{32}) queued", text.out).group(1)
+    assert f"campaign {cid} succeeded" in text.out and "40/40 samples" in text.err
+    monkeypatch.setenv("JETTISON_SERVER", url)
+    assert main(["status", cid]) == 0
+    assert "succeeded, 40/40 samples, 0 failed" in capsys.readouterr().out
+    assert main(["download", cid, "--out", str(tmp_path / "dl")]) == 0
+    assert pq.read_table(tmp_path / "dl" / "samples.parquet").num_rows == 40
+    assert main(["cancel", cid]) == 1
+    assert "409" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**kickoff_campaign(), "simulation": {"t_end": 1.0, "dt": -1}}))
+    assert main(["submit", str(bad)]) == 2
+    assert "simulation.dt" in capsys.readouterr().err

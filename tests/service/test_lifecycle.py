@@ -1,0 +1,70 @@
+"""The campaign lifecycle (a pure function) and the store that applies it."""
+
+import itertools
+
+import pytest
+
+from service.lifecycle import FINISHED, Event, InvalidTransition, Status, transition
+from service.store import IdempotencyConflict, NotFound, Store
+
+ALLOWED = {
+    (Status.queued, Event.start): (Status.running, ("submit",)),
+    (Status.queued, Event.cancel): (Status.cancelled, ()),
+    (Status.running, Event.succeed): (Status.succeeded, ("finalise",)),
+    (Status.running, Event.fail): (Status.failed, ()),
+    (Status.running, Event.cancel): (Status.cancelled, ("release",)),
+    (Status.running, Event.requeue): (Status.queued, ()),
+}
+
+
+@pytest.mark.parametrize("status,event", list(itertools.product(Status, Event)))
+def test_every_pair_of_status_and_event(status, event):
+    if (status, event) in ALLOWED:
+        assert transition(status, event) == ALLOWED[(status, event)]
+    else:
+        with pytest.raises(InvalidTransition, match=f"a {status} campaign cannot {event}"):
+            transition(status, event)
+
+
+def test_finished_states_take_no_event():
+    for status, event in itertools.product(FINISHED, Event):
+        with pytest.raises(InvalidTransition):
+            transition(status, event)
+
+
+def test_store_applies_the_lifecycle_and_survives_reopening(tmp_path):
+    path = tmp_path / "db.sqlite"
+    store = Store(path)
+    c, new = store.create("x", {"name": "x"}, "sha1", 10, idempotency_key="key")
+    assert new and c.status is Status.queued
+    again, new = store.create("x", {"name": "x"}, "sha1", 10, idempotency_key="key")
+    assert not new and again.id == c.id
+    with pytest.raises(IdempotencyConflict):
+        store.create("x", {"name": "y"}, "sha2", 10, idempotency_key="key")
+    started, actions = store.apply(c.id, Event.start)
+    assert started.status is Status.running and started.started_at and actions == ("submit",)
+    store.chunk_done(c.id, 0, 5, 4, 1)
+    store.progress(c.id, 5, 1)
+    store.close()
+
+    store = Store(path)                               # a restart
+    assert store.get(c.id).done == 5 and store.chunks(c.id) == [(0, 5, 4, 1)]
+    assert [x.id for x in store.with_status(Status.running)] == [c.id]
+    with pytest.raises(InvalidTransition):
+        store.apply(c.id, Event.start)
+    done, _ = store.apply(c.id, Event.succeed, headline={"p": 0.5})
+    assert done.status is Status.succeeded and done.finished_at and done.headline == {"p": 0.5}
+    with pytest.raises(NotFound):
+        store.get("f" * 32)
+
+
+def test_cancel_is_immediate_when_queued_and_requested_when_running(tmp_path):
+    store = Store(tmp_path / "db.sqlite")
+    a, _ = store.create("a", {}, "s", 1)
+    b, _ = store.create("b", {}, "t", 1)
+    assert store.cancel(a.id).status is Status.cancelled
+    store.apply(b.id, Event.start)
+    running = store.cancel(b.id)
+    assert running.status is Status.running and running.cancel_requested
+    with pytest.raises(InvalidTransition):
+        store.cancel(a.id)
