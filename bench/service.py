@@ -5,7 +5,8 @@
 Starts `dask scheduler`, two `dask worker`s and `jettison serve` on loopback (as the tests do).
 Phase 1 runs a campaign of examples/stage_skirt.yaml with no clients. Phase 2 runs the same
 campaign while `pollers` clients poll its status (each every `--poll-every` s) and `submitters`
-clients submit small campaigns (each every `--submit-every` s) for `seconds`; the small ones
+clients submit small campaigns (each every `--submit-every` s, clients at random phases) for
+`seconds`; the small ones
 queue behind it (one campaign at a time) and are deleted afterwards. Prints p50/p99 latency per
 route and the phase-2 campaign throughput as a fraction of phase 1's (target: status p99 under
 100 ms, throughput kept >= 0.90).
@@ -13,16 +14,20 @@ route and the phase-2 campaign throughput as a fraction of phase 1's (target: st
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# run as `python bench/service.py`, this file would shadow the `service` package
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+
 import argparse
 import asyncio
 import os
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 from datetime import datetime
-from pathlib import Path
 
 import httpx
 import numpy as np
@@ -40,13 +45,13 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start(data: Path) -> tuple[list[subprocess.Popen], str]:
+def start(data: Path, nice: int) -> tuple[list[subprocess.Popen], str]:
     sched = f"tcp://127.0.0.1:{free_port()}"
     procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", sched.rsplit(":", 1)[1],
                                "--no-dashboard"], stderr=subprocess.DEVNULL)]
     for i in range(2):
-        procs.append(subprocess.Popen([BIN / "dask", "worker", sched, "--nthreads", "1", "--no-dashboard"],
-                                      stderr=subprocess.DEVNULL))
+        procs.append(subprocess.Popen(["nice", "-n", str(nice), BIN / "dask", "worker", sched, "--nthreads", "1",
+                                       "--no-dashboard"], stderr=subprocess.DEVNULL))
     port = free_port()
     env = {**os.environ, "JETTISON_DATA_DIR": str(data), "JETTISON_SCHEDULER": sched, "JETTISON_API_TOKEN": TOKEN,
            "JETTISON_CHUNK_SIZE": "512"}
@@ -75,7 +80,8 @@ async def wait(http: httpx.AsyncClient, cid: str) -> dict:
         await asyncio.sleep(0.5)
 
 
-async def loop(http, method, path, every, until, lat, body=None, made=None):
+async def loop(http, method, path, every, until, lat, body=None, made=None, phase=0.0):
+    await asyncio.sleep(phase)        # independent clients are not in lock-step
     while time.monotonic() < until:
         t = time.perf_counter()
         r = await (http.post(path, json=body) if method == "POST" else http.get(path))
@@ -93,6 +99,7 @@ async def run(args, url: str) -> None:
     limits = httpx.Limits(max_connections=args.pollers + args.submitters + 5)
     async with httpx.AsyncClient(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=60,
                                  limits=limits) as http:
+        await wait(http, (await http.post("/campaigns", json=small)).json()["id"])     # warm the workers up
         quiet = await wait(http, (await http.post("/campaigns", json=doc)).json()["id"])
         print(f"phase 1, no clients: {rate(quiet):.1f} samples/s")
         cid = (await http.post("/campaigns", json=doc)).json()["id"]
@@ -102,10 +109,12 @@ async def run(args, url: str) -> None:
         status_lat: list[float] = []
         submit_lat: list[float] = []
         made: list[str] = []
+        rng = np.random.default_rng(0)
         await asyncio.gather(
-            *(loop(http, "GET", f"/campaigns/{cid}", args.poll_every, until, status_lat) for _ in range(args.pollers)),
-            *(loop(http, "POST", "/campaigns", args.submit_every, until, submit_lat, small, made)
-              for _ in range(args.submitters)))
+            *(loop(http, "GET", f"/campaigns/{cid}", args.poll_every, until, status_lat,
+                   phase=rng.uniform(0, args.poll_every)) for _ in range(args.pollers)),
+            *(loop(http, "POST", "/campaigns", args.submit_every, until, submit_lat, small, made,
+                   phase=rng.uniform(0, args.submit_every)) for _ in range(args.submitters)))
         for m in made:
             await http.delete(f"/campaigns/{m}")
         busy = await wait(http, cid)
@@ -123,9 +132,11 @@ def main() -> None:
     ap.add_argument("--submitters", type=int, default=20)
     ap.add_argument("--poll-every", type=float, default=0.5)
     ap.add_argument("--submit-every", type=float, default=1.0)
+    ap.add_argument("--nice", type=int, default=0, help="niceness of the worker processes (they share the cores "
+                    "with the service and the clients on one machine)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="jettison-bench-") as data:
-        procs, url = start(Path(data))
+        procs, url = start(Path(data), args.nice)
         try:
             asyncio.run(run(args, url))
         finally:

@@ -12,6 +12,8 @@ import json
 import sqlite3
 import threading
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -87,37 +89,70 @@ def now() -> str:
 
 
 class Store:
-    """Thread-safe access to the campaign database (one connection, one lock)."""
+    """The campaign database, safe across threads: one connection per thread, WAL journal.
+
+    Readers never wait for the writer (WAL); a read-modify-write runs in one ``begin immediate``
+    transaction. ``synchronous=NORMAL`` keeps every commit through a crash of the process (the
+    WAL is in the OS's hands); only a power loss can take the last commits.
+    """
 
     def __init__(self, path: str | Path):
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
-        self._db.row_factory = sqlite3.Row
-        self._lock = threading.Lock()
-        with self._lock:
-            self._db.execute("pragma journal_mode=wal")
-            self._db.execute("pragma foreign_keys=on")
-            self._db.executescript(SCHEMA)
+        self.path = str(path)
+        self._local = threading.local()
+        self._all: list[sqlite3.Connection] = []
+        self._guard = threading.Lock()
+        self._conn().executescript(SCHEMA)        # executescript manages its own transaction
+
+    def _conn(self) -> sqlite3.Connection:
+        conn = getattr(self._local, "conn", None)
+        if conn is None:
+            conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None, timeout=30)
+            conn.row_factory = sqlite3.Row
+            conn.execute("pragma journal_mode=wal")
+            conn.execute("pragma synchronous=normal")
+            conn.execute("pragma foreign_keys=on")
+            self._local.conn = conn
+            with self._guard:
+                self._all.append(conn)
+        return conn
+
+    @contextmanager
+    def _tx(self) -> Iterator[sqlite3.Connection]:
+        db = self._conn()
+        db.execute("begin immediate")
+        try:
+            yield db
+        except BaseException:
+            db.execute("rollback")
+            raise
+        db.execute("commit")
+
+    def _read(self) -> sqlite3.Connection:
+        return self._conn()
 
     def close(self) -> None:
-        self._db.close()
+        with self._guard:
+            for conn in self._all:
+                conn.close()
+            self._all.clear()
+        self._local = threading.local()
 
     def _one(self, sql: str, args: tuple = ()) -> sqlite3.Row | None:
-        with self._lock:
-            return self._db.execute(sql, args).fetchone()
+        return self._read().execute(sql, args).fetchone()
 
     def create(self, name: str, request: dict[str, Any], request_sha256: str, total: int,
                idempotency_key: str | None = None) -> tuple[Campaign, bool]:
         """A new queued campaign, or the existing one of this idempotency key (second value False)."""
-        with self._lock:
+        with self._tx() as db:
             if idempotency_key is not None:
-                row = self._db.execute("select * from campaigns where idempotency_key = ?", (idempotency_key,)).fetchone()
+                row = db.execute("select * from campaigns where idempotency_key = ?", (idempotency_key,)).fetchone()
                 if row is not None:
                     if row["request_sha256"] != request_sha256:
                         raise IdempotencyConflict(f"Idempotency-Key {idempotency_key!r} was used for a different request")
                     return Campaign.of(row), False
             cid = uuid.uuid4().hex
-            self._db.execute("insert into campaigns (id, name, status, request, request_sha256, idempotency_key, total,"
+            db.execute("insert into campaigns (id, name, status, request, request_sha256, idempotency_key, total,"
                              " created_at) values (?, ?, ?, ?, ?, ?, ?, ?)",
                              (cid, name, Status.queued, json.dumps(request), request_sha256, idempotency_key, total, now()))
         return self.get(cid), True
@@ -130,20 +165,24 @@ class Store:
 
     def list(self, limit: int = 50, offset: int = 0, status: Status | None = None) -> tuple[list[Campaign], int]:
         where, args = ("where not deleted and status = ?", (status,)) if status else ("where not deleted", ())
-        with self._lock:
-            rows = self._db.execute(f"select * from campaigns {where} order by created_at, id limit ? offset ?",
-                                    (*args, limit, offset)).fetchall()
-            total = self._db.execute(f"select count(*) from campaigns {where}", args).fetchone()[0]
+        db = self._read()
+        db.execute("begin")        # one snapshot for the page and its total
+        try:
+            rows = db.execute(f"select * from campaigns {where} order by created_at, id limit ? offset ?",
+                              (*args, limit, offset)).fetchall()
+            total = db.execute(f"select count(*) from campaigns {where}", args).fetchone()[0]
+        finally:
+            db.execute("commit")
         return [Campaign.of(r) for r in rows], total
 
     def apply(self, cid: str, event: Event, **fields: Any) -> tuple[Campaign, tuple[str, ...]]:
         """Move a campaign through the lifecycle, stamping its timings; returns it and the actions."""
-        with self._lock:
-            actions = self._apply(cid, event, fields)
+        with self._tx() as db:
+            actions = self._apply(db, cid, event, fields)
         return self.get_any(cid), actions
 
-    def _apply(self, cid: str, event: Event, fields: dict[str, Any]) -> tuple[str, ...]:
-        row = self._db.execute("select status from campaigns where id = ?", (cid,)).fetchone()
+    def _apply(self, db: sqlite3.Connection, cid: str, event: Event, fields: dict[str, Any]) -> tuple[str, ...]:
+        row = db.execute("select status from campaigns where id = ?", (cid,)).fetchone()
         if row is None:
             raise NotFound(f"no campaign {cid!r}")
         status, actions = transition(row["status"], event)
@@ -154,20 +193,20 @@ class Store:
         fields["status"] = status
         sets = ", ".join(f"{k} = ?" for k in fields)
         values = [json.dumps(v) if k == "headline" else v for k, v in fields.items()]
-        self._db.execute(f"update campaigns set {sets} where id = ?", (*values, cid))
+        db.execute(f"update campaigns set {sets} where id = ?", (*values, cid))
         return actions
 
     def cancel(self, cid: str) -> Campaign:
         """Cancel a queued campaign at once; ask a running one to stop (the runner finishes the move)."""
-        with self._lock:
-            row = self._db.execute("select status from campaigns where id = ? and not deleted", (cid,)).fetchone()
+        with self._tx() as db:
+            row = db.execute("select status from campaigns where id = ? and not deleted", (cid,)).fetchone()
             if row is None:
                 raise NotFound(f"no campaign {cid!r}")
             if row["status"] == Status.running:
                 transition(row["status"], Event.cancel)
-                self._db.execute("update campaigns set cancel_requested = 1 where id = ?", (cid,))
+                db.execute("update campaigns set cancel_requested = 1 where id = ?", (cid,))
             else:
-                self._apply(cid, Event.cancel, {"cancel_requested": 1})
+                self._apply(db, cid, Event.cancel, {"cancel_requested": 1})
         return self.get_any(cid)
 
     def get_any(self, cid: str) -> Campaign:
@@ -177,25 +216,24 @@ class Store:
         return Campaign.of(row)
 
     def progress(self, cid: str, done: int, failed: int) -> None:
-        with self._lock:
-            self._db.execute("update campaigns set done = ?, failed = ? where id = ?", (done, failed, cid))
+        with self._tx() as db:
+            db.execute("update campaigns set done = ?, failed = ? where id = ?", (done, failed, cid))
 
     def chunk_done(self, cid: str, start: int, stop: int, n_ok: int, n_failed: int) -> None:
-        with self._lock:
-            self._db.execute("insert or replace into chunks values (?, ?, ?, ?, ?)", (cid, start, stop, n_ok, n_failed))
+        with self._tx() as db:
+            db.execute("insert or replace into chunks values (?, ?, ?, ?, ?)", (cid, start, stop, n_ok, n_failed))
 
     def chunks(self, cid: str) -> list[tuple[int, int, int, int]]:
-        with self._lock:
-            return [tuple(r) for r in self._db.execute(
-                "select start, stop, n_ok, n_failed from chunks where campaign_id = ? order by start", (cid,))]
+        return [tuple(r) for r in self._read().execute(
+            "select start, stop, n_ok, n_failed from chunks where campaign_id = ? order by start", (cid,))]
 
     def mark_deleted(self, cid: str) -> None:
-        with self._lock:
-            self._db.execute("update campaigns set deleted = 1, cancel_requested = 1 where id = ?", (cid,))
+        with self._tx() as db:
+            db.execute("update campaigns set deleted = 1, cancel_requested = 1 where id = ?", (cid,))
 
     def purge(self, cid: str) -> None:
-        with self._lock:
-            self._db.execute("delete from campaigns where id = ?", (cid,))
+        with self._tx() as db:
+            db.execute("delete from campaigns where id = ?", (cid,))
 
     def next_queued(self) -> Campaign | None:
         row = self._one("select * from campaigns where status = ? and not deleted order by created_at, id limit 1",
@@ -203,10 +241,8 @@ class Store:
         return Campaign.of(row) if row else None
 
     def with_status(self, status: Status) -> list[Campaign]:
-        with self._lock:
-            return [Campaign.of(r) for r in self._db.execute("select * from campaigns where status = ?", (status,))]
+        return [Campaign.of(r) for r in self._read().execute("select * from campaigns where status = ?", (status,))]
 
     def deleted(self) -> list[str]:
-        with self._lock:
-            return [r[0] for r in self._db.execute("select id from campaigns where deleted and status != ?",
+        return [r[0] for r in self._read().execute("select id from campaigns where deleted and status != ?",
                                                    (Status.running,))]

@@ -39,15 +39,18 @@ def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: R
     return Accepted(id=c.id, status=c.status, links=links(c, TABLES))
 
 
+# The two polling routes read SQLite on the event loop: an indexed WAL read takes well under a
+# millisecond and never waits for the writer, while a hop to the thread pool costs a GIL convoy
+# (tens of threads) when the workers keep the cores busy.
 @router.get("")
-def list_campaigns(store: StoreDep, limit: Annotated[int, Query(ge=1, le=500)] = 50,
+async def list_campaigns(store: StoreDep, limit: Annotated[int, Query(ge=1, le=500)] = 50,
                    offset: Annotated[int, Query(ge=0, le=2**53)] = 0, status: Status | None = None) -> CampaignPage:
     items, total = store.list(limit, offset, status)
     return CampaignPage(items=[campaign_out(c, TABLES) for c in items], total=total, limit=limit, offset=offset)
 
 
 @router.get("/{cid}", responses=ERRORS)
-def get_campaign(cid: str, store: StoreDep) -> CampaignOut:
+async def get_campaign(cid: str, store: StoreDep) -> CampaignOut:
     return campaign_out(store.get(_checked(cid)), TABLES)
 
 
