@@ -57,6 +57,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for w in cols["warnings"][0]:
         print(f"  warning: {w}")
     print(f"wrote {out / 'samples.parquet'} and {out / 'histories.parquet'}")
+    if args.plot:
+        from service.report import plot_histories
+        for path in plot_histories(out):
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from service.report import build
+    folder = Path(args.dir)
+    missing = [t for t in ("inputs", "samples", "summary", "probabilities", "sensitivity", "histories")
+               if not (folder / f"{t}.parquet").exists()]
+    if missing:
+        print(f"jettison report: {folder} is not a finished campaign folder (no {', '.join(missing)})", file=sys.stderr)
+        return USAGE_ERROR
+    path = build(folder)
+    print(f"wrote {path} and {len(list((folder / 'report').glob('*.png')))} figures in {folder / 'report'}")
     return 0
 
 
@@ -198,7 +215,11 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="run the nominal case and write samples and histories")
     s.add_argument("scenario")
     s.add_argument("--out", required=True)
+    s.add_argument("--plot", action="store_true", help="also draw the nominal time histories (PNG)")
     s.set_defaults(fn=cmd_simulate)
+    rp = sub.add_parser("report", help="draw a finished campaign's figures and a self-contained report.html")
+    rp.add_argument("dir")
+    rp.set_defaults(fn=cmd_report)
     r = sub.add_parser("run", help="run a Monte-Carlo campaign and write its tables")
     r.add_argument("scenario")
     r.add_argument("-n", "--samples", type=int, help="sample count (default: the scenario's sampling.samples)")

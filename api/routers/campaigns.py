@@ -1,4 +1,5 @@
 import re
+import threading
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, Header, Query, Response
@@ -52,6 +53,23 @@ async def list_campaigns(store: StoreDep, limit: Annotated[int, Query(ge=1, le=5
 @router.get("/{cid}", responses=ERRORS)
 async def get_campaign(cid: str, store: StoreDep) -> CampaignOut:
     return campaign_out(store.get(_checked(cid)), TABLES)
+
+
+_REPORT_LOCK = threading.Lock()
+
+
+@router.get("/{cid}/report.html", response_class=FileResponse, responses=ERRORS)
+def report(cid: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
+    """The self-contained HTML report of a succeeded campaign (drawn on first request, then kept)."""
+    from service.report import build
+    c = store.get(_checked(cid))
+    if c.status is not Status.succeeded:
+        raise NotReady(f"campaign {cid} is {c.status}; its report is drawn when it succeeds")
+    folder = campaign_dir(settings, cid)
+    with _REPORT_LOCK:
+        if not (folder / "report.html").exists():
+            build(folder)
+    return FileResponse(folder / "report.html", media_type="text/html")
 
 
 @router.get("/{cid}/{table}.parquet", response_class=FileResponse, responses=ERRORS)

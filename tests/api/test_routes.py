@@ -62,6 +62,9 @@ def test_a_campaign_over_http_gives_the_rows_of_a_direct_run(api):
     assert table.equals(run_chunk(Plan.of(validate(doc)), 0, 300).samples)
     for name in ("inputs", "summary", "probabilities", "sensitivity", "histories"):
         assert api.get(f"/campaigns/{body['id']}/{name}.parquet", headers=AUTH).status_code == 200
+    page = api.get(f"/campaigns/{body['id']}/report.html", headers=AUTH)
+    assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+    assert "Separation campaign: test" in page.text and page.text.count("data:image/png;base64,") >= 5
 
 
 def test_idempotency_key_returns_the_same_campaign(api):
@@ -81,6 +84,7 @@ def test_tables_are_409_until_done_then_cancel_and_delete(api):
     queued = api.post("/campaigns", json=kickoff_campaign(samples=20, t_end=0.05), headers=AUTH).json()
     r = api.get(f"/campaigns/{queued['id']}/samples.parquet", headers=AUTH)
     assert r.status_code == 409 and "queued" in r.json()["detail"]
+    assert api.get(f"/campaigns/{queued['id']}/report.html", headers=AUTH).status_code == 409
     assert api.post(f"/campaigns/{queued['id']}/cancel", headers=AUTH).json()["status"] == "cancelled"
     wait(api, slow["id"], until=("running",))
     assert api.post(f"/campaigns/{slow['id']}/cancel", headers=AUTH).status_code == 202
