@@ -6,7 +6,9 @@ Scenario: examples/stage_skirt.yaml (two bodies, weld released at 0.05 s, four k
 2 s). The baseline integrates the same right-hand side one sample at a time with DOP853
 (rtol 1e-9), stopping at every event with solve_ivp's terminal events; the reference is the
 same driver at rtol 1e-13. Accuracy is reported for the separation velocity and the upper
-stage's tip-off rate q_end. Peak memory is the process's max RSS after each batch size.
+stage's tip-off rate q_end. Peak memory is the process's max RSS after each batch size. Last,
+examples/lea_hypersonic.yaml runs with its aero tables and without an atmosphere (no aero
+loads), same batch, same steps: the ratio is the cost of the aerodynamics.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from core.bodies import initial_state
 from core.dynamics import Mode, point_separation, rhs
 from core.simulate import simulate
 from service.compile import compile_scenario
-from service.validation import load
+from service.validation import load, load_document, validate
 
 
 def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
@@ -75,6 +77,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="1,1000,10000")
     ap.add_argument("--baseline", type=int, default=3, help="samples run through solve_ivp")
+    ap.add_argument("--aero-batch", type=int, default=1000, help="batch of the aero on/off comparison")
     args = ap.parse_args()
     sc = load(examples.path("stage_skirt.yaml"))
     model1, params1 = compile_scenario(sc, batch=1)
@@ -98,6 +101,23 @@ def main() -> None:
         print(f"jettison B={B:>7}: {rate:9.1f} samples/s ({rate / base_rate:6.1f}x baseline);"
               f" rel. error v {np.abs(v / v_ref - 1).max():.2e}, q {np.abs(q / q_ref - 1).max():.2e};"
               f" peak RSS {rss:.0f} MiB")
+    aero_cost(args.aero_batch)
+
+
+def aero_cost(B: int) -> None:
+    """examples/lea_hypersonic.yaml with its tables against the same scenario without atmosphere."""
+    doc = load_document(examples.path("lea_hypersonic.yaml"))
+    rates, steps = {}, {}
+    for label, atmosphere in (("aero off", {"model": "none"}), ("aero on", doc["environment"]["atmosphere"])):
+        d = {**doc, "environment": {**doc["environment"], "atmosphere": atmosphere}}
+        model, params = compile_scenario(validate(d), batch=B)
+        t0 = time.perf_counter()
+        res = simulate(model, params)
+        rates[label] = B / (time.perf_counter() - t0)
+        steps[label] = res.steps.mean()
+        print(f"lea_hypersonic {label}, B={B}: {rates[label]:.1f} samples/s ({int(res.steps.mean())} steps per sample)")
+    per_step = (rates["aero off"] * steps["aero off"]) / (rates["aero on"] * steps["aero on"])
+    print(f"aerodynamics cost: a step with the tables takes {per_step:.2f}x the aero-free step")
 
 
 if __name__ == "__main__":

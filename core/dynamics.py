@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from core import bushings, cfe, gravity, springs, thrusters
+from core import aero, bushings, cfe, gravity, springs, thrusters
 from core import quaternion as quat
 from core.bodies import POS, QUAT, RATE, VEL, Kinematics, kinematics, points
 from core.joints import rows as joint_rows
@@ -92,7 +92,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         T += tq
 
     if model.aero is not None:
-        f, tq = model.aero(kin, t, params)
+        f, tq = aero.loads(kin, model.aero, params)
         F += f
         T += tq
 

@@ -8,8 +8,12 @@ every array with the batch axis ``B`` first. Nothing writes onto either during a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from core.aero import AeroModel
 
 AXES = "xyz"
 
@@ -85,7 +89,7 @@ class Model:
     t_end: float
     dt: float
     history_every: int
-    aero: object | None = None        # hook for aerodynamic loads (None: no aerodynamics)
+    aero: AeroModel | None = None     # tables of core.aero (None: no aerodynamic loads)
 
     @property
     def n_body(self) -> int:

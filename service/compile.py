@@ -14,6 +14,7 @@ import numpy as np
 from core import clearance as clr
 from core import quaternion as quat
 from core.model import AXES, JOINT_FREEDOMS, ClearanceModel, Model, Params, rotation_rows
+from service.compile_aero import compile_aero
 from service.scenario import (Bushing, Capsule, Euler321, Pusher, Ring, Scenario, Sphere, Spring,
                               StartAfter, Thruster, inertia_matrix)
 
@@ -129,6 +130,7 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
     joint_index = {j.name: i for i, j in enumerate(sc.joints)}
     _thrusters(thrust, V, P, joint_index)
     cm = _clearance(sc, V, P, body_index)
+    aero = compile_aero(sc, V, P, body_index)
 
     def pair_index(items, key=0):
         return np.array([body_index[f.bodies[key]] for f in items], int)
@@ -152,6 +154,7 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
         gravity=g.model,
         clearance=cm,
         t_end=sc.simulation.t_end, dt=sc.simulation.dt, history_every=sc.simulation.history_every,
+        aero=aero,
     )
     return model, Params(P)
 

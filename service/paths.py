@@ -10,6 +10,7 @@ dispersable.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,7 @@ import numpy as np
 from service.problems import Problem
 from service.scenario import Bernoulli, Scenario
 
+_TABLE_ENTRY = re.compile(r"\.aero\.(free|interaction)\.(axes|coefficients)\.")
 _STRUCTURAL = {"count"}   # ring point counts fix array shapes
 _FIXED = {"name", "description", "simulation", "sampling", "criteria", "dispersions", "correlations"}
 
@@ -32,7 +34,7 @@ def _walk(node: Any, path: str, out: dict[str, Any]) -> None:
         else:
             for i, x in enumerate(node):
                 _walk(x, f"{path}[{i}]", out)
-    elif isinstance(node, (bool, int, float)):
+    elif isinstance(node, (bool, int, float)) and not _TABLE_ENTRY.search(path):
         out[path] = node
 
 
@@ -84,6 +86,10 @@ def path_problems(sc: Scenario) -> list[Problem]:
         where = f"dispersions[{i}].target"
         if d.target.rsplit(".", 1)[-1] in _STRUCTURAL and d.target in known:
             out.append(Problem(where, f"{d.target!r} sets the model's structure and cannot be dispersed"))
+            continue
+        if _TABLE_ENTRY.search(d.target + "."):
+            out.append(Problem(where, f"{d.target!r}: aero tables are dispersed through their multipliers"
+                               " (aero.free.scale, aero.free.<coefficient>.scale, aero.interaction.scale)"))
             continue
         if d.target not in known:
             out.append(Problem(where, f"no scalar at {d.target!r}{_neighbours(d.target, known)}"))

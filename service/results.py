@@ -17,7 +17,8 @@ VERSION = "0.1.0"
 
 def scenario_meta(sc: Scenario, campaign_id: str) -> dict[str, str]:
     """File metadata: campaign id, scenario JSON, its sha256, the software version."""
-    text = json.dumps(sc.model_dump(mode="json", exclude_none=True), sort_keys=True)
+    # field order, not sorted keys: the order of a table's axes gives its coefficients' nesting
+    text = json.dumps(sc.model_dump(mode="json", exclude_none=True))
     return {"campaign_id": campaign_id, "scenario": text,
             "scenario_sha256": hashlib.sha256(text.encode()).hexdigest(), "version": VERSION}
 

@@ -161,9 +161,47 @@ class Reference(Strict):
     moment_point: Vec3
 
 
+AERO_COEFFICIENTS = ("CA", "CY", "CN", "Cl", "Cm", "Cn")
+FLIGHT_AXES = ("mach", "alpha_deg", "beta_deg")
+POSE_AXES = ("dx", "dy", "dz", "dphi_deg", "dtheta_deg", "dpsi_deg")
+
+
 class Table(Strict):
-    axes: dict[str, list[float]]
-    coefficients: dict[str, list]
+    """A coefficient grid: ``axes`` name -> breakpoints, ``coefficients`` name -> nested lists in
+    axes order. ``file`` (CSV or Parquet, relative to the scenario file) is read and inlined when a
+    scenario is loaded from disk (``service.tables``); a document must arrive with it inlined."""
+
+    allowed_axes: ClassVar[tuple[str, ...]] = FLIGHT_AXES
+    axes: dict[str, list[float]] | None = None
+    coefficients: dict[str, list] | None = None
+    file: str | None = None
+
+    @model_validator(mode="after")
+    def _grid(self) -> "Table":
+        if self.file is not None:
+            raise ValueError("file: table files are read when a scenario is loaded from disk; "
+                             "send the table inline (axes and coefficients)")
+        if not self.axes or self.coefficients is None:
+            raise ValueError("axes: a table needs axes and coefficients (or a file)")
+        shape = []
+        for name, x in self.axes.items():
+            if name not in self.allowed_axes:
+                raise ValueError(f"axes.{name}: unknown axis (allowed: {', '.join(self.allowed_axes)})")
+            if len(x) < 1 or np.any(np.diff(x) <= 0):
+                raise ValueError(f"axes.{name}: must be non-empty and strictly increasing")
+            shape.append(len(x))
+        for name, values in self.coefficients.items():
+            if name not in AERO_COEFFICIENTS:
+                raise ValueError(f"coefficients.{name}: unknown coefficient (allowed: {', '.join(AERO_COEFFICIENTS)})")
+            try:
+                arr = np.asarray(values, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"coefficients.{name}: must be a complete grid of numbers") from None
+            if arr.shape != tuple(shape):
+                raise ValueError(f"coefficients.{name}: shape {arr.shape} does not match the axes {tuple(shape)}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"coefficients.{name}: values must be finite")
+        return self
 
 
 class FreeAero(Table):
@@ -171,6 +209,7 @@ class FreeAero(Table):
 
 
 class InteractionAero(Table):
+    allowed_axes: ClassVar[tuple[str, ...]] = FLIGHT_AXES + POSE_AXES
     relative_to: Name
 
 

@@ -147,17 +147,17 @@ def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLE
 
 
 def load_document(path: str | Path) -> Any:
-    """Parse a YAML or JSON scenario file."""
+    """Parse a YAML or JSON scenario file, its aero table files inlined."""
     try:
         text = Path(path).read_text()
     except OSError as exc:
         raise ScenarioError([Problem("", f"cannot read {path}: {exc.strerror}")]) from None
     try:
-        if str(path).endswith(".json"):
-            return json.loads(text)
-        return yaml.safe_load(text)
+        doc = json.loads(text) if str(path).endswith(".json") else yaml.safe_load(text)
     except (yaml.YAMLError, json.JSONDecodeError) as exc:
         raise ScenarioError([Problem("", f"cannot parse {path}: {exc}")]) from None
+    from service.tablefiles import inline
+    return inline(doc, Path(path).resolve().parent)
 
 
 def load(path: str | Path, **limits: int) -> Scenario:

@@ -1,6 +1,7 @@
-"""The service under load: status and submit latency, and what the load costs a running campaign.
+"""The service under load (named service_load.py: a bench/service.py would shadow the `service`
+package for every script in bench/): status and submit latency, and what the load costs a running campaign.
 
-    python bench/service.py [--samples 6000] [--seconds 30] [--pollers 50] [--submitters 20]
+    python bench/service_load.py [--samples 6000] [--seconds 30] [--pollers 50] [--submitters 20]
 
 Starts `dask scheduler`, two `dask worker`s and `jettison serve` on loopback (as the tests do).
 Phase 1 runs a campaign of examples/stage_skirt.yaml with no clients. Phase 2 runs the same
@@ -14,20 +15,16 @@ route and the phase-2 campaign throughput as a fraction of phase 1's (target: st
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-# run as `python bench/service.py`, this file would shadow the `service` package
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-
 import argparse
 import asyncio
 import os
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from datetime import datetime
+from pathlib import Path
 
 import httpx
 import numpy as np
