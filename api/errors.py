@@ -28,6 +28,15 @@ def _json(status: int, detail: str, problems: list[dict] | None = None, headers:
     return JSONResponse({"detail": detail, "problems": problems or []}, status_code=status, headers=headers)
 
 
+PLAIN = {NotFound: 404, NotReady: 409, InvalidTransition: 409, IdempotencyConflict: 409, TooLarge: 413}
+
+
+def _plain(status: int):
+    async def handler(_: Request, exc: Exception) -> JSONResponse:
+        return _json(status, str(exc))
+    return handler
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(ScenarioError)
     async def _scenario(_: Request, exc: ScenarioError):
@@ -38,26 +47,9 @@ def install(app: FastAPI) -> None:
         problems = [{"field": format_path(list(e["loc"])), "message": e["msg"]} for e in exc.errors()]
         return _json(422, "invalid request", problems)
 
-    @app.exception_handler(NotFound)
-    async def _missing(_: Request, exc: NotFound):
-        return _json(404, str(exc))
-
-    @app.exception_handler(NotReady)
-    async def _not_ready(_: Request, exc: NotReady):
-        return _json(409, str(exc))
-
-    @app.exception_handler(InvalidTransition)
-    async def _transition(_: Request, exc: InvalidTransition):
-        return _json(409, str(exc))
-
-    @app.exception_handler(IdempotencyConflict)
-    async def _idem(_: Request, exc: IdempotencyConflict):
-        return _json(409, str(exc))
+    for exc_type, status in PLAIN.items():
+        app.add_exception_handler(exc_type, _plain(status))
 
     @app.exception_handler(Unauthorized)
     async def _auth(_: Request, exc: Unauthorized):
         return _json(401, str(exc), headers={"WWW-Authenticate": "Bearer"})
-
-    @app.exception_handler(TooLarge)
-    async def _large(_: Request, exc: TooLarge):
-        return _json(413, str(exc))

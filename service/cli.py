@@ -241,20 +241,19 @@ def parser() -> argparse.ArgumentParser:
     sb.add_argument("--wait", action="store_true", help="watch it to the end (exit 1 unless it succeeds)")
     sb.add_argument("--idempotency-key", help="resubmitting with the same key returns the same campaign")
     sb.set_defaults(fn=cmd_submit)
-    st = sub.add_parser("status", help="a campaign's status and progress")
-    st.add_argument("id")
-    st.add_argument("--server", help=server_help)
-    st.add_argument("--watch", action="store_true", help="a progress bar until it finishes")
-    st.set_defaults(fn=cmd_status)
-    dl = sub.add_parser("download", help="download a finished campaign's tables")
-    dl.add_argument("id")
-    dl.add_argument("--server", help=server_help)
-    dl.add_argument("--out", help="directory (default out/<id>)")
-    dl.set_defaults(fn=cmd_download)
-    cn = sub.add_parser("cancel", help="cancel a campaign")
-    cn.add_argument("id")
-    cn.add_argument("--server", help=server_help)
-    cn.set_defaults(fn=cmd_cancel)
+
+    def with_id(name: str, fn, text: str) -> argparse.ArgumentParser:
+        c = sub.add_parser(name, help=text)
+        c.add_argument("id")
+        c.add_argument("--server", help=server_help)
+        c.set_defaults(fn=fn)
+        return c
+
+    with_id("status", cmd_status, "a campaign's status and progress").add_argument(
+        "--watch", action="store_true", help="a progress bar until it finishes")
+    with_id("download", cmd_download, "download a finished campaign's tables").add_argument(
+        "--out", help="directory (default out/<id>)")
+    with_id("cancel", cmd_cancel, "cancel a campaign")
     e = sub.add_parser("examples", help="write the bundled example scenarios")
     e.add_argument("--out", default="examples")
     e.set_defaults(fn=cmd_examples)
