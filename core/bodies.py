@@ -44,6 +44,19 @@ class Points(NamedTuple):
     arm_W: np.ndarray    # from the body's CG to the point
 
 
+def rotate_fixed(R_WB: np.ndarray, body: np.ndarray, v_B: np.ndarray) -> np.ndarray:
+    """Body-frame vectors ``v_B (B, E, 3)`` of elements on bodies ``body (E,)``, inertial ``(B, E, 3)``.
+
+    One stacked matmul per body rather than an einsum over a gathered ``(B, E, 3, 3)``: the
+    gather and einsum's small-matrix loop cost 2-3x more.
+    """
+    out = np.empty_like(v_B)
+    for n in np.unique(body):
+        rows = np.flatnonzero(body == n)
+        out[:, rows] = v_B[:, rows] @ np.swapaxes(R_WB[:, n], -1, -2)
+    return out
+
+
 def points(kin: Kinematics, body: np.ndarray, p_stack: np.ndarray, cg: np.ndarray) -> Points:
     """Inertial position and velocity of body-fixed points.
 
@@ -55,7 +68,7 @@ def points(kin: Kinematics, body: np.ndarray, p_stack: np.ndarray, cg: np.ndarra
     cg : (B, N, 3), the CGs in stack coordinates.
     """
     arm_B = p_stack - cg[:, body]
-    arm_W = np.einsum("beij,bej->bei", kin.R_WB[:, body], arm_B)
+    arm_W = rotate_fixed(kin.R_WB, body, arm_B)
     p_W = kin.r_W[:, body] + arm_W
     v_W = kin.v_W[:, body] + np.cross(kin.w_W[:, body], arm_W)
     return Points(p_W, v_W, arm_W)
@@ -75,7 +88,7 @@ def incidence(body: np.ndarray, n_body: int) -> np.ndarray:
 
 def scatter(inc: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Sum per-element vectors ``x (B, E, 3)`` onto bodies: ``(B, N, 3)``."""
-    return np.einsum("en,bei->bni", inc, x)
+    return np.matmul(inc.T, x)
 
 
 def initial_state(

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.bodies import Kinematics
+from core.bodies import Kinematics, rotate_fixed
 from core.model import ClearanceModel
 
 
 def to_world(kin: Kinematics, body: np.ndarray, p_stack: np.ndarray, cg: np.ndarray) -> np.ndarray:
     """Body-fixed points ``p_stack (B, R, 3)`` on bodies ``body (R,)``: inertial ``(B, R, 3)``."""
     arm = p_stack - cg[:, body]
-    return kin.r_W[:, body] + np.einsum("brij,brj->bri", kin.R_WB[:, body], arm)
+    return kin.r_W[:, body] + rotate_fixed(kin.R_WB, body, arm)
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
