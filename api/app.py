@@ -9,7 +9,7 @@ from fastapi import Depends, FastAPI
 
 from api import errors
 from api.deps import BodyLimit, require_token
-from api.routers import campaigns, health, scenarios
+from api.routers import campaigns, docs, health, scenarios
 from service.results import VERSION
 from service.runner import Runner
 from service.settings import Settings
@@ -34,7 +34,7 @@ def create_app(settings: Settings | None = None, client=None) -> FastAPI:
             stack.callback(app.state.runner.stop)
             yield
 
-    app = FastAPI(title="Jettison", version=VERSION, lifespan=lifespan,
+    app = FastAPI(title="Jettison", version=VERSION, lifespan=lifespan, docs_url=None, openapi_url=None,
                   description="Monte-Carlo stage-separation campaigns: submit, watch, download Parquet tables.")
     app.state.settings = settings
     app.state.client = client
@@ -43,5 +43,6 @@ def create_app(settings: Settings | None = None, client=None) -> FastAPI:
     secured = [Depends(require_token)]
     app.include_router(campaigns.router, dependencies=secured)
     app.include_router(scenarios.router, dependencies=secured)
+    app.include_router(docs.router(app), dependencies=secured)   # SPEC 9: every route but /healthz
     app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
     return app

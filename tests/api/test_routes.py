@@ -44,6 +44,9 @@ def test_healthz_needs_no_token_and_the_rest_does(api):
     assert api.get("/campaigns", headers={"Authorization": "Bearer wrong"}).status_code == 401
     assert api.get("/campaigns", headers=AUTH).status_code == 200
     assert api.post("/scenarios/validate", json=kickoff_campaign()).status_code == 401
+    for path in ("/openapi.json", "/docs"):                 # SPEC 9: every route but /healthz
+        assert api.get(path).status_code == 401 and api.get(path, headers=AUTH).status_code == 200
+    assert "/campaigns/{cid}/report.html" in api.get("/openapi.json", headers=AUTH).json()["paths"]
 
 
 def test_a_campaign_over_http_gives_the_rows_of_a_direct_run(api):
