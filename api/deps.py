@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hmac
+import json
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -67,7 +68,6 @@ class BodyLimit:
 
 
 async def _too_large(limit: int, send) -> None:
-    import json
     body = json.dumps({"detail": f"request body over the limit of {limit} bytes", "problems": []}).encode()
     await send({"type": "http.response.start", "status": 413,
                 "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})

@@ -6,6 +6,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from service.campaign import TABLES
 from service.lifecycle import Status
 from service.store import Campaign
 
@@ -60,15 +61,15 @@ class ValidationOut(BaseModel):
     joints: int
 
 
-def links(c: Campaign, tables: tuple[str, ...]) -> dict[str, Any]:
+def links(c: Campaign) -> dict[str, Any]:
     base = f"/campaigns/{c.id}"
     out: dict[str, Any] = {"self": base, "cancel": f"{base}/cancel"}
     if c.status is Status.succeeded:
-        out["tables"] = {t: f"{base}/{t}.parquet" for t in tables}
+        out["tables"] = {t: f"{base}/{t}.parquet" for t in TABLES}
     return out
 
 
-def campaign_out(c: Campaign, tables: tuple[str, ...]) -> CampaignOut:
+def campaign_out(c: Campaign) -> CampaignOut:
     return CampaignOut(id=c.id, name=c.name, status=c.status, progress=Progress(done=c.done, failed=c.failed, total=c.total),
                        created_at=c.created_at, started_at=c.started_at, finished_at=c.finished_at,
-                       headline=c.headline, error=c.error, links=links(c, tables))
+                       headline=c.headline, error=c.error, links=links(c))

@@ -121,13 +121,23 @@ def sensitivity(inputs: Path, samples: Path) -> tuple[dict[str, list], dict[str,
     return rows, {c: "" for c in rows}
 
 
+def _event(row: dict) -> dict[str, Any]:
+    return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high")}
+
+
+def fmt(v) -> str:
+    """How headline numbers are written (4 significant digits, n/a for missing)."""
+    if v is None or (isinstance(v, float) and v != v):
+        return "n/a"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
 def headline(sc: Scenario, out: Path) -> dict[str, Any]:
     """The figures a user asks first, read from the finished tables."""
     summ = pq.read_table(out / "summary.parquet").to_pylist()
     probs = {r["event"]: r for r in pq.read_table(out / "probabilities.parquet").to_pylist()}
     sens = pq.read_table(out / "sensitivity.parquet").to_pylist()
     by_metric = {r["metric"]: r for r in summ}
-    rec = probs.get("recontact", {})
     cmin = by_metric.get("clearance_min", {})
     loads = {}
     for r in summ:
@@ -140,10 +150,10 @@ def headline(sc: Scenario, out: Path) -> dict[str, Any]:
     return {
         "samples": n_total,
         "failed": int(cmin.get("n_failed", 0) or 0),
-        "recontact": {"k": rec.get("k"), "n": rec.get("n"), "p": rec.get("p"),
-                      "ci_low": rec.get("ci_low"), "ci_high": rec.get("ci_high")},
+        "recontact": _event(probs.get("recontact", {})),
         "clearance_min": {"p0_135": cmin.get("p0_135"), "p50": cmin.get("p50"), "min": cmin.get("min")},
         "joint_loads_3sigma": loads,
+        "overload": {e.split(".", 1)[1]: _event(r) for e, r in probs.items() if e.startswith("overload.")},
         "sensitivity": [{"input": r["input"], "spearman": r["spearman"]} for r in top],
     }
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from service.assemble import fmt
 from service.problems import ScenarioError
 from service.validation import load
 
@@ -65,10 +66,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from service.campaign import TABLES
     from service.report import build
     folder = Path(args.dir)
-    missing = [t for t in ("inputs", "samples", "summary", "probabilities", "sensitivity", "histories")
-               if not (folder / f"{t}.parquet").exists()]
+    missing = [t for t in TABLES if not (folder / f"{t}.parquet").exists()]
     if missing:
         print(f"jettison report: {folder} is not a finished campaign folder (no {', '.join(missing)})", file=sys.stderr)
         return USAGE_ERROR
@@ -103,21 +104,17 @@ def with_sampling(sc, samples: int | None, seed: int | None):
     return validate(doc)
 
 
-def _g(v) -> str:
-    return "n/a" if v is None or v != v else f"{v:.4g}"
-
-
 def headline_text(sc, head: dict) -> str:
     """The closing table of ``jettison run``."""
     r = head["recontact"]
     c = head["clearance_min"]
     lines = [f"campaign {sc.name!r}: {head['samples']} samples, {head['failed']} failed",
-             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {_g(r['p'])}  ({r['k']}/{r['n']}),"
-             f" 95% CI [{_g(r['ci_low'])}, {_g(r['ci_high'])}]",
-             f"  clearance_min  p0.135 {_g(c['p0_135'])} m   p50 {_g(c['p50'])} m   min {_g(c['min'])} m"]
+             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {fmt(r['p'])}  ({r['k']}/{r['n']}),"
+             f" 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]",
+             f"  clearance_min  p0.135 {fmt(c['p0_135'])} m   p50 {fmt(c['p50'])} m   min {fmt(c['min'])} m"]
     for joint, loads in head["joint_loads_3sigma"].items():
-        lines.append(f"  3-sigma (p99.865) {joint}: force {_g(loads.get('joint_force_p99_865'))} N,"
-                     f" moment {_g(loads.get('joint_moment_p99_865'))} N m")
+        lines.append(f"  3-sigma (p99.865) {joint}: force {fmt(loads.get('joint_force_p99_865'))} N,"
+                     f" moment {fmt(loads.get('joint_moment_p99_865'))} N m")
     if head["sensitivity"]:
         lines.append("  clearance_min is most sensitive to: " + ", ".join(
             f"{s['input']} ({s['spearman']:+.2f})" for s in head["sensitivity"][:3]))
@@ -170,7 +167,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     print(f"campaign {st['id']} {st['name']!r}: {st['status']}, {p['done']}/{p['total']} samples, {p['failed']} failed")
     if st.get("headline"):
         r = st["headline"]["recontact"]
-        print(f"  P(recontact) {_g(r['p'])}, 95% CI [{_g(r['ci_low'])}, {_g(r['ci_high'])}]")
+        print(f"  P(recontact) {fmt(r['p'])}, 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]")
     return 0
 
 

@@ -159,16 +159,21 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
     return model, Params(P)
 
 
-def _inertia(V: Values, b) -> np.ndarray:
-    """``(B, 3, 3)``; entries at ``inertia[k]`` (6-entry form) or ``inertia[i][j]``."""
+def inertia_entries(V: Values, b) -> np.ndarray:
+    """``(B, 3, 3)`` inertia as given, entries at ``inertia[k]`` (6-entry form) or ``inertia[i][j]``
+    (not symmetrised: the screening of drawn values checks that)."""
     base = f"bodies.{b.name}.inertia"
     if len(b.inertia) == 6 and not isinstance(b.inertia[0], list):
         ixx, iyy, izz, ixy, ixz, iyz = (V.num(f"{base}[{k}]", x) for k, x in enumerate(b.inertia))
         rows = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
         return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
     m = inertia_matrix(b.inertia)
-    out = np.stack([np.stack([V.num(f"{base}[{i}][{j}]", m[i, j]) for j in range(3)], axis=-1)
-                    for i in range(3)], axis=-2)
+    return np.stack([np.stack([V.num(f"{base}[{i}][{j}]", m[i, j]) for j in range(3)], axis=-1)
+                     for i in range(3)], axis=-2)
+
+
+def _inertia(V: Values, b) -> np.ndarray:
+    out = inertia_entries(V, b)
     return 0.5 * (out + np.swapaxes(out, -1, -2))
 
 
@@ -230,8 +235,9 @@ def _springs(items: list, V: Values, P: dict) -> None:
     P["spring_enabled"] = _stack(items, lambda f: V.flag(f"forces.{f.name}.enabled", f.enabled), (), B).astype(bool)
 
 
-def _table(V: Values, base: str, x: list[float], fx: list[float], xname: str) -> tuple[np.ndarray, np.ndarray]:
-    return V.vec(f"{base}.{xname}", x), V.vec(f"{base}.force", fx)
+def curve_arrays(V: Values, base: str, curve) -> tuple[np.ndarray, np.ndarray]:
+    """``(B, K)`` breakpoints and forces of the force table at ``base``."""
+    return V.vec(f"{base}.{curve.breakpoints}", getattr(curve, curve.breakpoints)), V.vec(f"{base}.force", curve.force)
 
 
 def _padded(tables: list[tuple[np.ndarray, np.ndarray]], B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -257,11 +263,9 @@ def _pushers(items: list, V: Values, P: dict) -> None:
     tables = []
     for f in items:
         if f.force_vs_time is not None:
-            tables.append(_table(V, f"forces.{f.name}.force_vs_time", f.force_vs_time.time,
-                                 f.force_vs_time.force, "time"))
+            tables.append(curve_arrays(V, f"forces.{f.name}.force_vs_time", f.force_vs_time))
         else:
-            tables.append(_table(V, f"forces.{f.name}.force_vs_extension", f.force_vs_extension.extension,
-                                 f.force_vs_extension.force, "extension"))
+            tables.append(curve_arrays(V, f"forces.{f.name}.force_vs_extension", f.force_vs_extension))
     X, F, kinks = _padded(tables, B)
     by_time = np.array([f.force_vs_time is not None for f in items], bool)[None, :, None]
     P["pusher_x"], P["pusher_force"] = X, F
@@ -289,7 +293,7 @@ def _thrusters(items: list, V: Values, P: dict, joint_index: dict) -> None:
                                     if not isinstance(f.start, StartAfter) else np.full(B, np.inf), (), B)
     P["thruster_delay"] = _stack(items, lambda f: V.num(f"forces.{f.name}.start.delay", f.start.delay)
                                  if isinstance(f.start, StartAfter) else np.zeros(B), (), B)
-    tables = [_table(V, f"forces.{f.name}.thrust", f.thrust.time, f.thrust.force, "time") for f in items]
+    tables = [curve_arrays(V, f"forces.{f.name}.thrust", f.thrust) for f in items]
     X, F, kinks = _padded(tables, B)
     P["thruster_time"], P["thruster_force"], P["thruster_kinks"] = X, F, kinks
     P["thruster_t_last"] = np.where(np.isfinite(kinks), kinks, -np.inf).max(axis=-1) if items else np.zeros((B, 0))

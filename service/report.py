@@ -17,15 +17,9 @@ import pyarrow.parquet as pq
 from matplotlib.figure import Figure  # the object API renders with Agg; no pyplot, no global backend
 
 from service import figures
+from service.assemble import fmt, headline
 from service.scenario import Scenario
 from service.validation import validate
-
-
-def fmt(v) -> str:
-    """How numbers appear in the report (4 significant digits, n/a for missing)."""
-    if v is None or (isinstance(v, float) and v != v):
-        return "n/a"
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def scenario_of(path: Path) -> tuple[Scenario, dict[str, str]]:
@@ -88,31 +82,27 @@ def campaign_figures(sc: Scenario, out: Path) -> dict[str, Figure]:
     return figs
 
 
-def headline_rows(sc: Scenario, out: Path) -> list[tuple[str, str]]:
-    """(label, value) rows of the report's headline table, from summary and probabilities."""
-    summ = pd.read_parquet(out / "summary.parquet").set_index("metric")
-    probs = pd.read_parquet(out / "probabilities.parquet").set_index("event")
-    n_rows = pq.read_metadata(out / "samples.parquet").num_rows
-    rows = [("samples", str(n_rows)), ("failed samples", fmt(int(summ["n_failed"].iloc[0]) if len(summ) else 0))]
-    if "recontact" in probs.index:
-        r = probs.loc["recontact"]
-        rows.append((f"P(recontact), clearance < {sc.criteria.min_clearance:g} m",
-                     f"{fmt(float(r.p))} ({int(r.k)}/{int(r.n)}), 95% CI [{fmt(float(r.ci_low))}, {fmt(float(r.ci_high))}]"))
-    if "clearance_min" in summ.index:
-        c = summ.loc["clearance_min"]
-        rows.append(("minimum clearance p0.135 / p50 [m]", f"{fmt(float(c.p0_135))} / {fmt(float(c.p50))}"))
+def _event_text(e: dict) -> str:
+    return f"{fmt(e['p'])} ({e['k']}/{e['n']}), 95% CI [{fmt(e['ci_low'])}, {fmt(e['ci_high'])}]"
+
+
+def headline_rows(sc: Scenario, head: dict) -> list[tuple[str, str]]:
+    """(label, value) rows of the report's headline table, from :func:`service.assemble.headline`."""
+    rows = [("samples", str(head["samples"])), ("failed samples", str(head["failed"]))]
+    if head["recontact"]["n"] is not None:
+        rows.append((f"P(recontact), clearance < {sc.criteria.min_clearance:g} m", _event_text(head["recontact"])))
+    c = head["clearance_min"]
+    rows.append(("minimum clearance p0.135 / p50 [m]", f"{fmt(c['p0_135'])} / {fmt(c['p50'])}"))
     for j in sc.joints:
-        for key, unit in (("joint_force_max", "N"), ("joint_moment_max", "N m")):
-            m = f"{key}.{j.name}"
-            if m in summ.index:
-                limit = sc.criteria.joint_force_limit.get(j.name) if key == "joint_force_max" else None
-                text = fmt(float(summ.loc[m, "p99_865"])) + (f" (limit {limit:g})" if limit else "")
-                rows.append((f"3-sigma (p99.865) {key.split('_')[1]} {j.name} [{unit}]", text))
-        ev = f"overload.{j.name}"
-        if ev in probs.index:
-            r = probs.loc[ev]
-            rows.append((f"P(overload {j.name})", f"{fmt(float(r.p))} ({int(r.k)}/{int(r.n)}), 95% CI"
-                         f" [{fmt(float(r.ci_low))}, {fmt(float(r.ci_high))}]"))
+        loads = head["joint_loads_3sigma"].get(j.name, {})
+        limit = sc.criteria.joint_force_limit.get(j.name)
+        if "joint_force_p99_865" in loads:
+            rows.append((f"3-sigma (p99.865) force {j.name} [N]",
+                         fmt(loads["joint_force_p99_865"]) + (f" (limit {limit:g})" if limit else "")))
+        if "joint_moment_p99_865" in loads:
+            rows.append((f"3-sigma (p99.865) moment {j.name} [N m]", fmt(loads["joint_moment_p99_865"])))
+        if j.name in head["overload"]:
+            rows.append((f"P(overload {j.name})", _event_text(head["overload"][j.name])))
     return rows
 
 
@@ -142,7 +132,7 @@ td,th{{border:1px solid #bbb;padding:3px 8px;text-align:left}}img{{max-width:100
 </head><body>
 <h1>Separation campaign: {html.escape(sc.name)}</h1>
 <h2>Headline</h2>
-{_table(headline_rows(sc, out))}
+{_table(headline_rows(sc, headline(sc, out)))}
 <h2>Figures</h2>
 {''.join(sections)}
 <h2>Scenario</h2>

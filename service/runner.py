@@ -74,11 +74,11 @@ class Runner:
             self._wake.clear()
 
     def _should_stop(self, cid: str) -> bool:
-        return self._stopping.is_set() or self.store.get_any(cid).cancel_requested
+        return self._stopping.is_set() or self.store.get(cid, deleted=True).cancel_requested
 
     def _run(self, cid: str) -> None:
         try:
-            c = self.store.get_any(cid)
+            c = self.store.get(cid, deleted=True)
             sc = validate(c.request, self.settings.max_steps, self.settings.max_samples)
             head = campaign.run(
                 sc, campaign_dir(self.settings, cid), Executor(self.client), chunk_size=self.settings.chunk_size,

@@ -22,7 +22,8 @@ import annotated_types as at
 import numpy as np
 from pydantic import BaseModel
 
-from service.scenario import Curve, Scenario, inertia_matrix
+from service.compile import Values, curve_arrays, inertia_entries
+from service.scenario import Curve, Scenario
 
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
@@ -90,6 +91,7 @@ def sample_errors(sc: Scenario, inputs: dict[str, np.ndarray], k: int) -> list[s
             if errors[i] is None:
                 errors[i] = message(i)
 
+    V = Values(k, inputs)
     owners: dict[int, tuple[Any, str]] = {}
     for path, values in inputs.items():
         if values.dtype == bool:
@@ -100,13 +102,15 @@ def sample_errors(sc: Scenario, inputs: dict[str, np.ndarray], k: int) -> list[s
             limit = getattr(b, type(b).__name__.lower())
             flag(test(values, limit), lambda i, p=path, t=text.format(limit): f"{p}: must be {t} (drawn {values[i]:.6g})")
         for depth, obj in enumerate(chain):
-            if isinstance(obj, Curve) or (depth >= 2 and _is_inertia(chain, depth)):
+            if isinstance(obj, Curve):
                 owners.setdefault(id(obj), (obj, _prefix(path, depth)))
+            elif depth >= 2 and _is_inertia(chain, depth):
+                owners.setdefault(id(obj), (chain[depth - 1], _prefix(path, depth)))
     for obj, prefix in owners.values():
         if isinstance(obj, Curve):
-            _check_curve(obj, prefix, inputs, k, flag)
+            _check_curve(obj, prefix, V, flag)
         else:
-            _check_inertia(obj, prefix, inputs, k, flag)
+            _check_inertia(obj, prefix, V, flag)
     return errors
 
 
@@ -120,31 +124,16 @@ def _prefix(path: str, depth: int) -> str:
     return "".join(t if t.startswith("[") else f".{t}" for t in tokens).lstrip(".")
 
 
-def _values(inputs: dict[str, np.ndarray], path: str, nominal: float, k: int) -> np.ndarray:
-    return np.asarray(inputs[path], float) if path in inputs else np.full(k, float(nominal))
-
-
-def _check_curve(curve: Curve, prefix: str, inputs, k: int, flag) -> None:
+def _check_curve(curve: Curve, prefix: str, V: Values, flag) -> None:
+    x, f = curve_arrays(V, prefix, curve)
     name = curve.breakpoints
-    x = np.stack([_values(inputs, f"{prefix}.{name}[{i}]", v, k) for i, v in enumerate(getattr(curve, name))], -1)
-    f = np.stack([_values(inputs, f"{prefix}.force[{i}]", v, k) for i, v in enumerate(curve.force)], -1)
     flag(np.any(np.diff(x, axis=-1) <= 0, axis=-1), lambda i: f"{prefix}.{name}: drawn breakpoints are not strictly increasing")
     if curve.pushes_only:
         flag(np.any(f < 0, axis=-1), lambda i: f"{prefix}.force: a pusher only pushes (drawn {f[i].min():.6g})")
 
 
-def _check_inertia(entries: list, prefix: str, inputs, k: int, flag) -> None:
-    m = np.broadcast_to(inertia_matrix(entries), (k, 3, 3)).copy()
-    if len(entries) == 6 and not isinstance(entries[0], list):
-        slots = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-        for n, (r, c) in enumerate(slots):
-            if f"{prefix}[{n}]" in inputs:
-                m[:, r, c] = m[:, c, r] = inputs[f"{prefix}[{n}]"]
-    else:
-        for r in range(3):
-            for c in range(3):
-                if f"{prefix}[{r}][{c}]" in inputs:
-                    m[:, r, c] = inputs[f"{prefix}[{r}][{c}]"]
+def _check_inertia(body, prefix: str, V: Values, flag) -> None:
+    m = inertia_entries(V, body)
     mt = np.swapaxes(m, 1, 2)
     flag(np.any(np.abs(m - mt) > 1e-9 * np.abs(m).max(axis=(1, 2))[:, None, None], axis=(1, 2)),
          lambda i: f"{prefix}: drawn inertia is not symmetric")

@@ -128,9 +128,6 @@ class Store:
             raise
         db.execute("commit")
 
-    def _read(self) -> sqlite3.Connection:
-        return self._conn()
-
     def close(self) -> None:
         with self._guard:
             for conn in self._all:
@@ -139,7 +136,7 @@ class Store:
         self._local = threading.local()
 
     def _one(self, sql: str, args: tuple = ()) -> sqlite3.Row | None:
-        return self._read().execute(sql, args).fetchone()
+        return self._conn().execute(sql, args).fetchone()
 
     def create(self, name: str, request: dict[str, Any], request_sha256: str, total: int,
                idempotency_key: str | None = None) -> tuple[Campaign, bool]:
@@ -157,15 +154,16 @@ class Store:
                              (cid, name, Status.queued, json.dumps(request), request_sha256, idempotency_key, total, now()))
         return self.get(cid), True
 
-    def get(self, cid: str) -> Campaign:
-        row = self._one("select * from campaigns where id = ? and not deleted", (cid,))
+    def get(self, cid: str, deleted: bool = False) -> Campaign:
+        """The campaign ``cid`` (NotFound); ``deleted=True`` also finds one marked for deletion."""
+        row = self._one("select * from campaigns where id = ?" + ("" if deleted else " and not deleted"), (cid,))
         if row is None:
             raise NotFound(f"no campaign {cid!r}")
         return Campaign.of(row)
 
     def list(self, limit: int = 50, offset: int = 0, status: Status | None = None) -> tuple[list[Campaign], int]:
         where, args = ("where not deleted and status = ?", (status,)) if status else ("where not deleted", ())
-        db = self._read()
+        db = self._conn()
         db.execute("begin")        # one snapshot for the page and its total
         try:
             rows = db.execute(f"select * from campaigns {where} order by created_at, id limit ? offset ?",
@@ -179,7 +177,7 @@ class Store:
         """Move a campaign through the lifecycle, stamping its timings; returns it and the actions."""
         with self._tx() as db:
             actions = self._apply(db, cid, event, fields)
-        return self.get_any(cid), actions
+        return self.get(cid, deleted=True), actions
 
     def _apply(self, db: sqlite3.Connection, cid: str, event: Event, fields: dict[str, Any]) -> tuple[str, ...]:
         row = db.execute("select status from campaigns where id = ?", (cid,)).fetchone()
@@ -207,13 +205,7 @@ class Store:
                 db.execute("update campaigns set cancel_requested = 1 where id = ?", (cid,))
             else:
                 self._apply(db, cid, Event.cancel, {"cancel_requested": 1})
-        return self.get_any(cid)
-
-    def get_any(self, cid: str) -> Campaign:
-        row = self._one("select * from campaigns where id = ?", (cid,))
-        if row is None:
-            raise NotFound(f"no campaign {cid!r}")
-        return Campaign.of(row)
+        return self.get(cid, deleted=True)
 
     def progress(self, cid: str, done: int, failed: int) -> None:
         with self._tx() as db:
@@ -224,7 +216,7 @@ class Store:
             db.execute("insert or replace into chunks values (?, ?, ?, ?, ?)", (cid, start, stop, n_ok, n_failed))
 
     def chunks(self, cid: str) -> list[tuple[int, int, int, int]]:
-        return [tuple(r) for r in self._read().execute(
+        return [tuple(r) for r in self._conn().execute(
             "select start, stop, n_ok, n_failed from chunks where campaign_id = ? order by start", (cid,))]
 
     def mark_deleted(self, cid: str) -> None:
@@ -241,8 +233,8 @@ class Store:
         return Campaign.of(row) if row else None
 
     def with_status(self, status: Status) -> list[Campaign]:
-        return [Campaign.of(r) for r in self._read().execute("select * from campaigns where status = ?", (status,))]
+        return [Campaign.of(r) for r in self._conn().execute("select * from campaigns where status = ?", (status,))]
 
     def deleted(self) -> list[str]:
-        return [r[0] for r in self._read().execute("select id from campaigns where deleted and status != ?",
+        return [r[0] for r in self._conn().execute("select id from campaigns where deleted and status != ?",
                                                    (Status.running,))]

@@ -156,7 +156,7 @@ def load_document(path: str | Path) -> Any:
         doc = json.loads(text) if str(path).endswith(".json") else yaml.safe_load(text)
     except (yaml.YAMLError, json.JSONDecodeError) as exc:
         raise ScenarioError([Problem("", f"cannot parse {path}: {exc}")]) from None
-    from service.tablefiles import inline
+    from service.tablefiles import inline      # pandas, only when a scenario is read from disk
     return inline(doc, Path(path).resolve().parent)
 
 

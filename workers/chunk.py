@@ -7,7 +7,7 @@ retry after a worker loss recomputes exactly the same rows, and tests can call i
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ class Plan:
     design: Design
     campaign_id: str
     design_key: str
-    meta: dict[str, str] = field(default_factory=dict)
+    meta: dict[str, str]              # file metadata of every table (SPEC 8)
 
     @classmethod
     def of(cls, sc: Scenario, campaign_id: str | None = None) -> "Plan":

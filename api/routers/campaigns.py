@@ -37,7 +37,7 @@ def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: R
     c, _ = store.create(sc.name, request, sha, sc.sampling.samples, idempotency_key)
     runner.poke()
     response.headers["Location"] = f"/campaigns/{c.id}"
-    return Accepted(id=c.id, status=c.status, links=links(c, TABLES))
+    return Accepted(id=c.id, status=c.status, links=links(c))
 
 
 # The two polling routes read SQLite on the event loop: an indexed WAL read takes well under a
@@ -47,12 +47,12 @@ def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: R
 async def list_campaigns(store: StoreDep, limit: Annotated[int, Query(ge=1, le=500)] = 50,
                    offset: Annotated[int, Query(ge=0, le=2**53)] = 0, status: Status | None = None) -> CampaignPage:
     items, total = store.list(limit, offset, status)
-    return CampaignPage(items=[campaign_out(c, TABLES) for c in items], total=total, limit=limit, offset=offset)
+    return CampaignPage(items=[campaign_out(c) for c in items], total=total, limit=limit, offset=offset)
 
 
 @router.get("/{cid}", responses=ERRORS)
 async def get_campaign(cid: str, store: StoreDep) -> CampaignOut:
-    return campaign_out(store.get(_checked(cid)), TABLES)
+    return campaign_out(store.get(_checked(cid)))
 
 
 _REPORT_LOCK = threading.Lock()
@@ -61,7 +61,7 @@ _REPORT_LOCK = threading.Lock()
 @router.get("/{cid}/report.html", response_class=FileResponse, responses=ERRORS)
 def report(cid: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
     """The self-contained HTML report of a succeeded campaign (drawn on first request, then kept)."""
-    from service.report import build
+    from service.report import build       # matplotlib, only once a report is asked for
     c = store.get(_checked(cid))
     if c.status is not Status.succeeded:
         raise NotReady(f"campaign {cid} is {c.status}; its report is drawn when it succeeds")
@@ -89,7 +89,7 @@ def cancel(cid: str, store: StoreDep, runner: RunnerDep) -> CampaignOut:
     """Cancel a queued campaign at once, or stop a running one at its next chunk."""
     c = store.cancel(_checked(cid))
     runner.poke()
-    return campaign_out(c, TABLES)
+    return campaign_out(c)
 
 
 @router.delete("/{cid}", status_code=204, responses=ERRORS)
