@@ -1,11 +1,13 @@
 """Engine throughput: samples per second per core, against scipy's solve_ivp one sample at a time.
 
-    python bench/engine.py [--sizes 1,1000,10000] [--baseline 3]
+    python bench/engine.py [--sizes 1,1000,10000] [--baseline 3] [--engines numba,numpy]
 
 Scenario: examples/stage_skirt.yaml (two bodies, weld released at 0.05 s, four kick-off springs,
 2 s). The baseline integrates the same right-hand side one sample at a time with DOP853
 (rtol 1e-9), stopping at every event with solve_ivp's terminal events; the reference is the
-same driver at rtol 1e-13. Accuracy is reported for the separation velocity and the upper
+same driver at rtol 1e-13. Each batch size runs on each engine of ``core.simulate`` (the compiled
+kernel ``numba``, whose compilation or cache load is done once before timing, and the numpy
+reference path). Accuracy is reported for the separation velocity and the upper
 stage's tip-off rate q_end. Peak memory is the process's max RSS after each batch size. Last,
 examples/lea_hypersonic.yaml runs with its aero tables and without an atmosphere (no aero
 loads), same batch, same steps: the ratio is the cost of the aerodynamics.
@@ -77,6 +79,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="1,1000,10000")
     ap.add_argument("--baseline", type=int, default=3, help="samples run through solve_ivp")
+    ap.add_argument("--engines", default="numba,numpy")
     ap.add_argument("--aero-batch", type=int, default=1000, help="batch of the aero on/off comparison")
     args = ap.parse_args()
     sc = load(examples.path("stage_skirt.yaml"))
@@ -91,16 +94,20 @@ def main() -> None:
     print(f"reference (DOP853 rtol 1e-13): separation velocity {v_ref[0]:.12g} m/s, tip-off q {q_ref[0]:.12g} rad/s")
     print(f"baseline solve_ivp DOP853 rtol 1e-9: {base_rate:8.2f} samples/s;"
           f" rel. error v {abs(v_b[0] / v_ref[0] - 1):.2e}, q {abs(q_b[0] / q_ref[0] - 1):.2e}")
+    engines = args.engines.split(",")
+    if "numba" in engines:
+        simulate(model1, params1, engine="numba")          # compile, or load the cache, untimed
     for B in (int(s) for s in args.sizes.split(",")):
         model, params = compile_scenario(sc, batch=B)
-        t0 = time.perf_counter()
-        res = simulate(model, params)
-        rate = B / (time.perf_counter() - t0)
-        v, q = metrics(model, params, res.y_end)
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"jettison B={B:>7}: {rate:9.1f} samples/s ({rate / base_rate:6.1f}x baseline);"
-              f" rel. error v {np.abs(v / v_ref - 1).max():.2e}, q {np.abs(q / q_ref - 1).max():.2e};"
-              f" peak RSS {rss:.0f} MiB")
+        for engine in engines:
+            t0 = time.perf_counter()
+            res = simulate(model, params, engine=engine)
+            rate = B / (time.perf_counter() - t0)
+            v, q = metrics(model, params, res.y_end)
+            rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+            print(f"jettison {engine:5s} B={B:>7}: {rate:9.1f} samples/s ({rate / base_rate:7.1f}x baseline);"
+                  f" rel. error v {np.abs(v / v_ref - 1).max():.2e}, q {np.abs(q / q_ref - 1).max():.2e};"
+                  f" peak RSS {rss:.0f} MiB")
     aero_cost(args.aero_batch)
 
 
@@ -112,7 +119,7 @@ def aero_cost(B: int) -> None:
         d = {**doc, "environment": {**doc["environment"], "atmosphere": atmosphere}}
         model, params = compile_scenario(validate(d), batch=B)
         t0 = time.perf_counter()
-        res = simulate(model, params)
+        res = simulate(model, params, engine="numpy")   # the kernel has no aero
         rates[label] = B / (time.perf_counter() - t0)
         steps[label] = res.steps.mean()
         print(f"lea_hypersonic {label}, B={B}: {rates[label]:.1f} samples/s ({int(res.steps.mean())} steps per sample)")

@@ -19,6 +19,10 @@ from core.dynamics import Aux, Mode
 from core.model import Model
 
 INF = np.inf
+# root location of state events: at most this many regula-falsi iterations, to a bracket of
+# ROOT_ATOL + ROOT_RTOL |t| seconds
+MAX_ROOT_ITER = 12
+ROOT_ATOL, ROOT_RTOL = 1e-13, 1e-12
 
 
 class Layout(NamedTuple):

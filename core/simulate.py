@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core import clearance, events, integrator, thrusters
+from core import clearance, events, fused, integrator, thrusters
 from core import quaternion as quat
 from core.bodies import QUAT, initial_state, kinematics
 from core.dynamics import Aux, Mode, point_separation, rhs
 from core.model import Model, Params
 
-MAX_ROOT_ITER = 12
 OK, FAILED = 0, 1
+ENGINES = ("auto", "numba", "numpy")
 
 
 @dataclass
@@ -108,12 +108,24 @@ class _Run:
         """The parameter block of the sorted sample indices ``idx``, uncopied for the whole batch."""
         return self.params if len(idx) == self.B else self.params.take(idx)
 
+    def absorb(self, rows: np.ndarray, sub: "_Run") -> None:
+        """Take the outcome of ``sub``, a run of the samples ``rows`` of this batch."""
+        for name in ("t", "y", "status", "redundant", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift"):
+            getattr(self, name)[rows] = getattr(sub, name)
+        for i, r in enumerate(rows):
+            self.error[r] = sub.error[i]
+        h = sub.history
+        self.history.sample.extend(rows[s] for s in h.sample)
+        for name in ("t", "y", "joint_force", "joint_moment", "clearance"):
+            getattr(self.history, name).extend(getattr(h, name))
+
     def end_eval(self, t, y, mode, params):
         k, aux = rhs(t, y, mode, self.model, params)
         return k, aux, events.values(aux, mode, params, self.model, self.lay)
 
 
-def simulate(model: Model, params: Params, history_samples: np.ndarray | list = ()) -> Result:
+def simulate(model: Model, params: Params, history_samples: np.ndarray | list = (),
+             engine: str = "auto") -> Result:
     """Integrate every sample of ``params`` from 0 to ``model.t_end``.
 
     Parameters
@@ -121,8 +133,36 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
     model : the static model.
     params : the parameter block, batch ``B`` (see ``service.compile`` for its keys).
     history_samples : batch positions whose history points are recorded.
+    engine : ``numpy`` (the reference loop below), ``numba`` (the compiled kernel of
+        ``core.fused``; an error for a model it does not support) or ``auto`` (the kernel where it
+        applies). The kernel does not record histories: history samples, and the samples the
+        kernel hands back, run on the numpy path.
     """
-    run = _Run(model, params, np.asarray(history_samples, int))
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, not {engine!r}")
+    hist = np.unique(np.asarray(history_samples, int))
+    run = _Run(model, params, hist)
+    reason = fused.unsupported(model)
+    if engine == "numba" and reason:
+        raise ValueError(f"the numba engine does not run models with {reason}; use engine='numpy' or 'auto'")
+    if engine == "numpy" or reason:
+        _integrate(run)
+        return _result(run)
+    rest = np.setdiff1d(np.arange(run.B), hist)
+    arrays = dict(t=run.t, y=run.y, steps=run.steps, release=run.release, cl_min=run.cl_min,
+                  cl_time=run.cl_time, f_max=run.f_max, m_max=run.m_max, drift=run.drift)
+    deferred = rest[fused.integrate(model, params, rest, run.y, arrays)] if len(rest) else rest
+    redo = np.union1d(hist, deferred)
+    if len(redo):
+        sub = _Run(model, params.take(redo), np.searchsorted(redo, hist))
+        _integrate(sub)
+        run.absorb(redo, sub)
+    return _result(run)
+
+
+def _integrate(run: _Run) -> None:
+    """The numpy stepping loop: every sample of ``run`` in lock-step, masked as they finish."""
+    model, params = run.model, run.params
     B = run.B
     all_idx = np.arange(B)
     _scheduled_actions(run, all_idx)
@@ -179,7 +219,6 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
         _record(run, gi, aux_g)
         active[idx[bad]] = False
         active[gi] = run.t[gi] < model.t_end - run.tol
-    return _result(run)
 
 
 def _step_size(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
@@ -216,8 +255,8 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
     best = (y1[c], k1[c], _take_aux(aux1, c), ev1[c], t1[c])
     side = np.zeros(len(c), int)
     f = run.f(mc, pc)
-    for _ in range(MAX_ROOT_ITER):
-        done = (hi - lo) * h <= 1e-13 + 1e-12 * np.abs(t0)
+    for _ in range(events.MAX_ROOT_ITER):
+        done = (hi - lo) * h <= events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)
         if done.all():
             break
         width = hi - lo

@@ -1,0 +1,241 @@
+"""The compiled CFE constraint solve of one sample (``core.joints`` + ``core.cfe``).
+
+Only the engaged, blocked rows are assembled, so the Schur matrix ``J M^-1 J^T`` is the ``m x m``
+matrix of the active rows; it is Jacobi-scaled and regularised exactly as in ``core.cfe`` and
+solved by Cholesky with the same refinement step. A sample whose scaled inverse has a diagonal
+entry above ``core.cfe.REDUNDANT`` (a closed loop, welds in parallel), or that is not positive
+definite, is handed back (``apply`` returns False) to the reference path, which splits redundant
+loads by the pseudo-inverse and warns. A row is 12 numbers: 6 on body a's ``[v_W, w_W]``, 6 on
+body b's.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from core.cfe import EPS, REDUNDANT
+from core.fused.kin import point
+from core.fused.layout import (
+    A_JANGLE, A_JD, A_JF, A_JM, A_JTRAVEL, M_ENGAGED, N_BODY, N_JOINT, P_ETA, P_INV_INERTIA, P_J_FRAME, P_J_LOC,
+    P_MASS, S_J_A, S_J_B, S_J_BLOCKED, S_J_ROT, W_A, W_AXES, W_BODY, W_C, W_CH, W_CHINV, W_DU, W_DX, W_EA, W_EB,
+    W_INV_I, W_J, W_JM, W_JOINT, W_KIND, W_R, W_RES, W_RHS, W_S, W_WW, W_X,
+)
+from core.fused.vec import JIT, add, at, cross, dot, mul, norm, scale, store, sub
+
+
+@njit(**JIT)
+def _row(st, w, m, a, b, j, kind, lin_b, ang_a, ang_b, c, axis):
+    """Row m: ``-lin_b`` and ``ang_a`` on body a, ``lin_b`` and ``ang_b`` on body b."""
+    r = st[W_J] + 12 * m
+    for i in range(3):
+        w[r + i], w[r + 6 + i] = -lin_b[i], lin_b[i]
+        w[r + 3 + i], w[r + 9 + i] = ang_a[i], ang_b[i]
+    w[st[W_BODY] + 2 * m], w[st[W_BODY] + 2 * m + 1] = a, b
+    w[st[W_KIND] + m], w[st[W_JOINT] + m] = kind, j
+    w[st[W_C] + m] = c
+    store(w, st[W_AXES] + 3 * m, axis)
+
+
+@njit(**JIT)
+def assemble(y, p, st, w, mode, aux):
+    """Rows of every engaged joint's blocked axes; returns their count. Fills the joint aux."""
+    eta = p[st[P_ETA]]
+    m = 0
+    for j in range(st[N_JOINT]):
+        if mode[st[M_ENGAGED] + j] == 0.0:
+            continue
+        a, b = st[st[S_J_A] + j], st[st[S_J_B] + j]
+        loc = at(p, st[P_J_LOC] + 3 * j)
+        pa, va, arm_a = point(y, p, st, w, a, loc)
+        pb, vb, arm_b = point(y, p, st, w, b, loc)
+        for k in range(3):
+            axis = at(p, st[P_J_FRAME] + 9 * j + 3 * k)
+            store(w, st[W_EA] + 3 * k, mul(w, st[W_R] + 9 * a, axis))
+            store(w, st[W_EB] + 3 * k, mul(w, st[W_R] + 9 * b, axis))
+        wA, wB = at(w, st[W_WW] + 3 * a), at(w, st[W_WW] + 3 * b)
+        d, delta = sub(pb, pa), sub(vb, va)
+        rhoA_d = add(arm_a, d)
+        centripetal = sub(cross(wB, cross(wB, arm_b)), cross(wA, cross(wA, arm_a)))
+        ea, eb = st[W_EA], st[W_EB]
+        aux[st[A_JTRAVEL] + j] = dot(at(w, ea), d)
+        aux[st[A_JANGLE] + j] = math.atan2(dot(at(w, ea + 6), at(w, eb + 3)), dot(at(w, ea + 3), at(w, eb + 3)))
+        drift2 = 0.0
+        for k in range(3):
+            if not st[st[S_J_BLOCKED] + 6 * j + k]:
+                continue
+            e = at(w, ea + 3 * k)
+            wA_e = cross(wA, e)
+            g = dot(e, d)
+            gdot = dot(e, delta) + dot(wA_e, d)
+            bias = 2.0 * dot(wA_e, delta) + dot(e, centripetal) + dot(cross(wA, wA_e), d)
+            drift2 += g * g
+            _row(st, w, m, a, b, j, 0, e, scale(-1.0, cross(rhoA_d, e)), cross(arm_b, e),
+                 -(bias + 2.0 * eta * gdot + eta * eta * g), e)
+            m += 1
+        aux[st[A_JD] + j] = math.sqrt(drift2)
+        w_rel = sub(wB, wA)
+        for r in range(3):
+            if not st[st[S_J_BLOCKED] + 6 * j + 3 + r]:
+                continue
+            ai = at(w, ea + 3 * st[st[S_J_ROT] + 6 * j + 2 * r])
+            bj = at(w, eb + 3 * st[st[S_J_ROT] + 6 * j + 2 * r + 1])
+            n = cross(bj, ai)
+            g = dot(ai, bj)
+            gdot = dot(w_rel, n)
+            bias = dot(w_rel, add(cross(cross(wB, bj), ai), cross(bj, cross(wA, ai))))
+            _row(st, w, m, a, b, j, 1, (0.0, 0.0, 0.0), scale(-1.0, n), n, -(bias + 2.0 * eta * gdot + eta * eta * g), n)
+            m += 1
+    return m
+
+
+@njit(**JIT)
+def _cholesky(w, A, C, K, m, eps):
+    """Lower factor at ``C`` of ``A[:m, :m] + eps I`` (row stride K); False unless positive definite."""
+    for i in range(m):
+        for k in range(i + 1):
+            s = w[A + K * i + k] + (eps if i == k else 0.0)
+            for c in range(k):
+                s -= w[C + K * i + c] * w[C + K * k + c]
+            if i == k:
+                if not s > 0.0:
+                    return False
+                w[C + K * i + i] = math.sqrt(s)
+            else:
+                w[C + K * i + k] = s / w[C + K * k + k]
+    return True
+
+
+@njit(**JIT)
+def _solve(w, C, K, m, rhs, out):
+    """``out = (C C^T)^-1 rhs`` for the factor at C; ``rhs`` and ``out`` are addresses."""
+    for i in range(m):
+        s = w[rhs + i]
+        for c in range(i):
+            s -= w[C + K * i + c] * w[out + c]
+        w[out + i] = s / w[C + K * i + i]
+    for i in range(m - 1, -1, -1):
+        s = w[out + i]
+        for c in range(i + 1, m):
+            s -= w[C + K * c + i] * w[out + c]
+        w[out + i] = s / w[C + K * i + i]
+
+
+@njit(**JIT)
+def _inverse_diagonal_max(w, C, Ci, K, m):
+    """max_k of ``((C C^T)^-1)_kk`` from the inverse factor, written at Ci."""
+    worst = 0.0
+    for k in range(m):
+        for i in range(k):
+            w[Ci + K * i + k] = 0.0
+        w[Ci + K * k + k] = 1.0 / w[C + K * k + k]
+        for i in range(k + 1, m):
+            s = 0.0
+            for c in range(k, i):
+                s -= w[C + K * i + c] * w[Ci + K * c + k]
+            w[Ci + K * i + k] = s / w[C + K * i + i]
+    for k in range(m):
+        s = 0.0
+        for i in range(k, m):
+            s += w[Ci + K * i + k] ** 2
+        worst = max(worst, s)
+    return worst
+
+
+@njit(**JIT)
+def _schur(p, st, w, m, K):
+    """Scaled Schur matrix at ``W_A`` and right-hand side at ``W_RHS`` of the m active rows."""
+    A, J, JM, body = st[W_A], st[W_J], st[W_JM], st[W_BODY]
+    for q in range(m):
+        for i in range(2):
+            n = int(w[body + 2 * q + i])
+            inv_m = 1.0 / p[st[P_MASS] + n]
+            r = J + 12 * q + 6 * i
+            for k in range(3):
+                w[JM + 12 * q + 6 * i + k] = w[r + k] * inv_m
+            store(w, JM + 12 * q + 6 * i + 3, mul(w, st[W_INV_I] + 9 * n, at(w, r + 3)))
+    for q in range(m):
+        rhs = w[st[W_C] + q]
+        for i in range(2):
+            n = int(w[body + 2 * q + i])
+            for k in range(6):
+                rhs -= w[J + 12 * q + 6 * i + k] * w[st[W_DU] + 6 * n + k]
+        w[st[W_RHS] + q] = rhs
+        for r in range(q + 1):
+            s = 0.0
+            for i in range(2):
+                for k in range(2):
+                    if w[body + 2 * q + i] == w[body + 2 * r + k]:
+                        for c in range(6):
+                            s += w[JM + 12 * q + 6 * i + c] * w[J + 12 * r + 6 * k + c]
+            w[A + K * q + r] = w[A + K * r + q] = s
+    for q in range(m):
+        w[st[W_S] + q] = 1.0 / math.sqrt(w[A + K * q + q])
+    for q in range(m):
+        sq = w[st[W_S] + q]
+        w[st[W_RHS] + q] *= sq
+        for r in range(m):
+            w[A + K * q + r] *= sq * w[st[W_S] + r]
+
+
+@njit(**JIT)
+def apply(y, p, st, w, mode, aux):
+    """Add the constraint accelerations to ``w[W_DU]``; the joint aux into ``aux``.
+
+    Returns False when the sample needs the reference path (see module docstring).
+    """
+    L = st[N_JOINT]
+    for j in range(L):
+        for key in (A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE):
+            aux[st[key] + j] = 0.0
+    engaged = False
+    for j in range(L):
+        engaged |= mode[st[M_ENGAGED] + j] != 0.0
+    if not engaged:
+        return True
+    m = assemble(y, p, st, w, mode, aux)
+    if m == 0:
+        return True
+    K = 6 * L
+    for n in range(st[N_BODY]):
+        # R I^-1 R^T, the inverse inertia in inertial axes, one column of I^-1 R^T at a time
+        r, ii, out = st[W_R] + 9 * n, st[P_INV_INERTIA] + 9 * n, st[W_INV_I] + 9 * n
+        for k in range(3):
+            col = mul(w, r, mul(p, ii, (w[r + 3 * k], w[r + 3 * k + 1], w[r + 3 * k + 2])))
+            w[out + k], w[out + 3 + k], w[out + 6 + k] = col[0], col[1], col[2]
+    _schur(p, st, w, m, K)
+    A, C = st[W_A], st[W_CH]
+    if not _cholesky(w, A, C, K, m, EPS):
+        return False
+    if not _inverse_diagonal_max(w, C, st[W_CHINV], K, m) <= REDUNDANT:
+        return False
+    x, res, dx = st[W_X], st[W_RES], st[W_DX]
+    _solve(w, C, K, m, st[W_RHS], x)
+    # one refinement step against the unregularised scaled matrix, as core.cfe does
+    for q in range(m):
+        s = w[st[W_RHS] + q]
+        for r in range(m):
+            s -= w[A + K * q + r] * w[x + r]
+        w[res + q] = s
+    _solve(w, C, K, m, res, dx)
+    for q in range(m):
+        lam = (w[x + q] + w[dx + q]) * w[st[W_S] + q]
+        w[x + q] = lam
+        for i in range(2):
+            n = int(w[st[W_BODY] + 2 * q + i])
+            for k in range(6):
+                w[st[W_DU] + 6 * n + k] += w[st[W_JM] + 12 * q + 6 * i + k] * lam
+    for j in range(L):
+        f = (0.0, 0.0, 0.0)
+        t = (0.0, 0.0, 0.0)
+        for q in range(m):
+            if w[st[W_JOINT] + q] == j:
+                v = scale(w[x + q], at(w, st[W_AXES] + 3 * q))
+                if w[st[W_KIND] + q] == 0.0:
+                    f = add(f, v)
+                else:
+                    t = add(t, v)
+        aux[st[A_JF] + j] = norm(f)
+        aux[st[A_JM] + j] = norm(t)
+    return True

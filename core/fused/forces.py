@@ -1,0 +1,137 @@
+"""The compiled right-hand side of one sample: kinematics, gravity, springs, pushers, thrusters,
+Newton-Euler and the constraint solve (``core.fused.constraints``).
+
+It is ``core.dynamics.rhs`` for one sample, term by term (the reference); the torque and
+gyroscopic terms are formed in body axes, ``dw_B = I^-1 (R^T T_W - w_B x I w_B)``, which is the
+numpy path's ``R^T I_W^-1 (T_W + R gyro_B)`` without its two extra rotations. Buffers and
+addresses: ``core.fused.layout``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from core.fused import constraints
+from core.fused.kin import point, position
+from core.fused.layout import (
+    A_PU_S, A_SP_LAW, A_SP_S, GRAV, M_PU_CONTACT, M_SP_CONTACT, M_T_ON, M_T_START, N_BODY, N_PUSHER, N_SPRING,
+    N_THRUSTER, K_PUSHER, K_THRUSTER, P_G_J2, P_G_MU, P_G_RADIUS, P_G_VECTOR, P_INERTIA, P_INV_INERTIA,
+    P_MASS, P_PU_ATTACH, P_PU_DIR, P_PU_F, P_PU_ON, P_PU_X, P_SP_ATTACH, P_SP_C, P_SP_DIR, P_SP_K, P_SP_ON,
+    P_SP_PRELOAD, P_T_DIR, P_T_F, P_T_ON, P_T_POINT, P_T_TIME, S_PU_A, S_PU_B, S_PU_BYTIME, S_SP_A, S_SP_B,
+    S_T_BODY, W_DU, W_F, W_R, W_T, W_WW,
+)
+from core.fused.vec import JIT, add_to, at, cross, dot, interp, mul, mul_t, quat_to_matrix, scale, store, sub
+
+@njit(**JIT)
+def kinematics(y, st, w):
+    """Rotation matrices and inertial rates of every body into ``w``."""
+    for n in range(st[N_BODY]):
+        r = st[W_R] + 9 * n
+        quat_to_matrix(y, n, w, r)
+        store(w, st[W_WW] + 3 * n, mul(w, r, (y[n, 10], y[n, 11], y[n, 12])))
+
+
+@njit(**JIT)
+def gravity(p, st, r):
+    """``core.gravity.acceleration`` at one CG position ``r``."""
+    code = st[GRAV]
+    if code == 0:
+        return (0.0, 0.0, 0.0)
+    if code == 1:
+        return at(p, st[P_G_VECTOR])
+    r2 = dot(r, r)
+    a = scale(-p[st[P_G_MU]] / (r2 * math.sqrt(r2)), r)
+    if code == 2:
+        return a
+    re = p[st[P_G_RADIUS]]
+    k = 1.5 * p[st[P_G_J2]] * re * re / r2
+    zr2 = r[2] * r[2] / r2
+    fxy = 1.0 - k * (5.0 * zr2 - 1.0)
+    return (a[0] * fxy, a[1] * fxy, a[2] * (1.0 - k * (5.0 * zr2 - 3.0)))
+
+
+@njit(**JIT)
+def axial(y, p, st, w, a, b, attach, direction):
+    """Extension, its rate, B's push point and the line of action (``core.springs.axial``)."""
+    pa, va, _ = point(y, p, st, w, a, attach)
+    pb, vb, _ = point(y, p, st, w, b, attach)
+    d = mul(w, st[W_R] + 9 * a, direction)
+    gap = sub(pb, pa)
+    return dot(d, gap), dot(cross(at(w, st[W_WW] + 3 * a), d), gap) + dot(d, sub(vb, va)), pb, d
+
+
+@njit(**JIT)
+def pair_load(y, st, w, a, b, pt, f):
+    """Force ``f`` on body b at ``pt``, minus it on body a at the same point (``core.loads``)."""
+    add_to(w, st[W_F] + 3 * b, f)
+    add_to(w, st[W_F] + 3 * a, f, -1.0)
+    add_to(w, st[W_T] + 3 * b, cross((pt[0] - y[b, 0], pt[1] - y[b, 1], pt[2] - y[b, 2]), f))
+    add_to(w, st[W_T] + 3 * a, cross((pt[0] - y[a, 0], pt[1] - y[a, 1], pt[2] - y[a, 2]), f), -1.0)
+
+
+@njit(**JIT)
+def applied(t, y, p, st, w, m, aux):
+    """Gravity and the force elements into the body forces and torques ``w[W_F]``, ``w[W_T]``."""
+    for n in range(st[N_BODY]):
+        store(w, st[W_F] + 3 * n, scale(p[st[P_MASS] + n], gravity(p, st, (y[n, 0], y[n, 1], y[n, 2]))))
+        store(w, st[W_T] + 3 * n, (0.0, 0.0, 0.0))
+    for e in range(st[N_SPRING]):
+        a, b = st[st[S_SP_A] + e], st[st[S_SP_B] + e]
+        s, sdot, pt, d = axial(y, p, st, w, a, b, at(p, st[P_SP_ATTACH] + 3 * e), at(p, st[P_SP_DIR] + 3 * e))
+        law = p[st[P_SP_PRELOAD] + e] - p[st[P_SP_K] + e] * s - p[st[P_SP_C] + e] * sdot
+        aux[st[A_SP_S] + e], aux[st[A_SP_LAW] + e] = s, law
+        if m[st[M_SP_CONTACT] + e] != 0.0 and p[st[P_SP_ON] + e] != 0.0:
+            pair_load(y, st, w, a, b, pt, scale(max(law, 0.0), d))
+    K = st[K_PUSHER]
+    for e in range(st[N_PUSHER]):
+        a, b = st[st[S_PU_A] + e], st[st[S_PU_B] + e]
+        s, _, pt, d = axial(y, p, st, w, a, b, at(p, st[P_PU_ATTACH] + 3 * e), at(p, st[P_PU_DIR] + 3 * e))
+        aux[st[A_PU_S] + e] = s
+        if m[st[M_PU_CONTACT] + e] != 0.0 and p[st[P_PU_ON] + e] != 0.0:
+            x = t if st[st[S_PU_BYTIME] + e] else s
+            f = interp(x, p, st[P_PU_X] + K * e, st[P_PU_F] + K * e, K)
+            pair_load(y, st, w, a, b, pt, scale(max(f, 0.0), d))
+    KT = st[K_THRUSTER]
+    for e in range(st[N_THRUSTER]):
+        if m[st[M_T_ON] + e] != 0.0 and p[st[P_T_ON] + e] != 0.0:
+            n = st[st[S_T_BODY] + e]
+            tau = max(t - m[st[M_T_START] + e], 0.0)
+            f = scale(interp(tau, p, st[P_T_TIME] + KT * e, st[P_T_F] + KT * e, KT),
+                      mul(w, st[W_R] + 9 * n, at(p, st[P_T_DIR] + 3 * e)))
+            _, arm = position(y, p, st, w, n, at(p, st[P_T_POINT] + 3 * e))
+            add_to(w, st[W_F] + 3 * n, f)
+            add_to(w, st[W_T] + 3 * n, cross(arm, f))
+
+
+@njit(**JIT)
+def rhs(t, y, dy, p, st, w, m, aux):
+    """Derivative ``dy (N, 13)`` of the state ``y (N, 13)`` at t; fills ``aux``.
+
+    Returns False when the constraint solve needs the reference path (a redundant or
+    ill-conditioned constraint set).
+    """
+    kinematics(y, st, w)
+    applied(t, y, p, st, w, m, aux)
+    for n in range(st[N_BODY]):
+        r = st[W_R] + 9 * n
+        w_B = (y[n, 10], y[n, 11], y[n, 12])
+        ii = st[P_INERTIA] + 9 * n
+        torque_B = sub(mul_t(w, r, at(w, st[W_T] + 3 * n)), cross(w_B, mul(p, ii, w_B)))
+        store(w, st[W_DU] + 6 * n, scale(1.0 / p[st[P_MASS] + n], at(w, st[W_F] + 3 * n)))
+        store(w, st[W_DU] + 6 * n + 3, mul(w, r, mul(p, st[P_INV_INERTIA] + 9 * n, torque_B)))
+    ok = constraints.apply(y, p, st, w, m, aux)
+    for n in range(st[N_BODY]):
+        du = st[W_DU] + 6 * n
+        qw, qx, qy, qz = y[n, 6], y[n, 7], y[n, 8], y[n, 9]
+        wx, wy, wz = y[n, 10], y[n, 11], y[n, 12]
+        dy[n, 0], dy[n, 1], dy[n, 2] = y[n, 3], y[n, 4], y[n, 5]
+        dy[n, 3], dy[n, 4], dy[n, 5] = w[du], w[du + 1], w[du + 2]
+        dy[n, 6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+        dy[n, 7] = 0.5 * (qw * wx + qy * wz - qz * wy)
+        dy[n, 8] = 0.5 * (qw * wy - qx * wz + qz * wx)
+        dy[n, 9] = 0.5 * (qw * wz + qx * wy - qy * wx)
+        dw = mul_t(w, st[W_R] + 9 * n, at(w, du + 3))
+        dy[n, 10], dy[n, 11], dy[n, 12] = dw[0], dw[1], dw[2]
+    return ok

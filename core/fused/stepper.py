@@ -1,0 +1,415 @@
+"""The compiled stepping loop: ``core.simulate.simulate`` for one sample at a time.
+
+Same step rule (contact step ``dt``, free-flight step once nothing acts, shortened to the next
+scheduled event), same event columns and actions (``core.events``), same Illinois root location,
+same metrics; a sample runs from 0 to ``t_end`` on its own instead of in lock-step with the
+batch. A sample that turns non-finite or whose constraint set needs the pseudo-inverse is marked
+``DEFER`` and rerun by the numpy path, so failure messages and redundant load splits keep one
+implementation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
+from core.fused import distance, forces
+from core.fused.layout import (
+    A_JD, A_JF, A_JM, A_JANGLE, A_JTRAVEL, A_PU_S, A_SP_LAW, A_SP_S, C_DT, C_FREE_DT, C_HISTORY_DT, C_T_END, C_TOL,
+    K_PUSHER, K_THRUSTER, M_ENGAGED, M_PU_CONTACT, M_SP_CONTACT, M_T_ON, M_T_START, N_A, N_BODY, N_EVENT, N_JOINT,
+    N_M, N_PAIR, N_PUSHER, N_SPRING, N_THRUSTER, N_W, P_CONST, P_J_ALIM, P_J_FLIM, P_J_MLIM, P_J_RELEASE, P_J_TLIM,
+    P_PU_KINK, P_PU_ON, P_PU_STROKE, P_PU_TKINK, P_SP_K, P_SP_ON, P_SP_PRELOAD, P_SP_STROKE, P_T_DELAY, P_T_F,
+    P_T_KINK, P_T_LAST, P_T_ON, P_T_START, S_J_ANGLE, S_J_TRAVEL, S_T_AFTER,
+)
+from core.fused.vec import ALLOCATING, JIT
+
+Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift"])
+
+DONE, DEFER = 0, 2
+INF = math.inf
+
+
+@njit(**JIT)
+def const(p, st, k):
+    """Setting k (``C_*``) of the parameter row."""
+    return p[st[P_CONST] + k]
+
+
+@njit(**JIT)
+def is_kink(st, e):
+    first = st[N_SPRING] + st[N_PUSHER]
+    return first <= e < first + st[N_PUSHER] * st[K_PUSHER]
+
+
+@njit(**JIT)
+def _limit(value, limit, engaged):
+    if engaged and math.isfinite(limit):
+        return (limit - abs(value)) / limit
+    return INF
+
+
+@njit(**JIT)
+def events(p, st, m, a, ev):
+    """Event columns of one state (``core.events.values``, the same layout without bushings)."""
+    Ns, Np, L, K = st[N_SPRING], st[N_PUSHER], st[N_JOINT], st[K_PUSHER]
+    for e in range(Ns):
+        stroke = p[st[P_SP_STROKE] + e]
+        sc = max(max(p[st[P_SP_PRELOAD] + e], p[st[P_SP_K] + e] * stroke), 1e-9)
+        margin = min((stroke - a[st[A_SP_S] + e]) / stroke, a[st[A_SP_LAW] + e] / sc)
+        ev[e] = (margin if m[st[M_SP_CONTACT] + e] != 0.0 else -margin) if p[st[P_SP_ON] + e] != 0.0 else INF
+    c = Ns
+    for e in range(Np):
+        stroke = p[st[P_PU_STROKE] + e]
+        pm = (stroke - a[st[A_PU_S] + e]) / stroke
+        ev[c + e] = (pm if m[st[M_PU_CONTACT] + e] != 0.0 else -pm) if p[st[P_PU_ON] + e] != 0.0 else INF
+        for k in range(K):
+            x = p[st[P_PU_KINK] + K * e + k]
+            ev[c + Np + e * K + k] = (a[st[A_PU_S] + e] - x) / stroke if math.isfinite(x) else INF
+    c += Np + Np * K
+    for j in range(L):
+        eng = m[st[M_ENGAGED] + j] != 0.0
+        ev[c + j] = _limit(a[st[A_JF] + j], p[st[P_J_FLIM] + j], eng)
+        ev[c + L + j] = _limit(a[st[A_JM] + j], p[st[P_J_MLIM] + j], eng)
+        ev[c + 2 * L + j] = _limit(a[st[A_JTRAVEL] + j], p[st[P_J_TLIM] + j], eng and st[st[S_J_TRAVEL] + j] != 0)
+        ev[c + 3 * L + j] = _limit(a[st[A_JANGLE] + j], p[st[P_J_ALIM] + j], eng and st[st[S_J_ANGLE] + j] != 0)
+
+
+@njit(**JIT)
+def end_eval(t, y, k, p, st, w, m, a, ev):
+    ok = forces.rhs(t, y, k, p, st, w, m, a)
+    events(p, st, m, a, ev)
+    return ok
+
+
+@njit(**JIT)
+def _copy(dst, src):
+    """``dst[:] = src`` for 1-D arrays (a slice assignment may allocate)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@njit(**JIT)
+def _copy2(dst, src):
+    """``dst[:] = src`` for 2-D arrays."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@njit(**JIT)
+def _axpy(out, y, c, x):
+    """``out = y + c x`` for ``(N, 13)`` arrays, without a temporary."""
+    for n in range(y.shape[0]):
+        for i in range(13):
+            out[n, i] = y[n, i] + c * x[n, i]
+
+
+@njit(**JIT)
+def rk4(t, y, h, k1, p, st, w, m, scratch, S, y1):
+    """``core.integrator.step`` for one sample; ``S (4, N, 13)`` holds the stage and k2..k4."""
+    N = y.shape[0]
+    ys, k2, k3, k4 = S[0], S[1], S[2], S[3]
+    _axpy(ys, y, 0.5 * h, k1)
+    ok = forces.rhs(t + 0.5 * h, ys, k2, p, st, w, m, scratch)
+    _axpy(ys, y, 0.5 * h, k2)
+    ok &= forces.rhs(t + 0.5 * h, ys, k3, p, st, w, m, scratch)
+    _axpy(ys, y, h, k3)
+    ok &= forces.rhs(t + h, ys, k4, p, st, w, m, scratch)
+    for n in range(N):
+        for i in range(13):
+            y1[n, i] = y[n, i] + (h / 6.0) * (k1[n, i] + 2.0 * (k2[n, i] + k3[n, i]) + k4[n, i])
+        q = math.sqrt(y1[n, 6] ** 2 + y1[n, 7] ** 2 + y1[n, 8] ** 2 + y1[n, 9] ** 2)
+        for i in range(6, 10):
+            y1[n, i] /= q
+    return ok
+
+
+@njit(**JIT)
+def next_scheduled(t, p, st, m, next_hist):
+    """``core.events.next_scheduled`` for one sample."""
+    tol = const(p, st, C_TOL)
+    best = INF
+    for j in range(st[N_JOINT]):
+        x = p[st[P_J_RELEASE] + j]
+        if m[st[M_ENGAGED] + j] != 0.0 and t + tol < x < best:
+            best = x
+    KT, K = st[K_THRUSTER], st[K_PUSHER]
+    for e in range(st[N_THRUSTER]):
+        for k in range(KT):
+            x = m[st[M_T_START] + e] + p[st[P_T_KINK] + KT * e + k]
+            if t + tol < x < best:
+                best = x
+    for e in range(st[N_PUSHER]):
+        for k in range(K):
+            x = p[st[P_PU_TKINK] + K * e + k]
+            if t + tol < x < best:
+                best = x
+    for x in (next_hist, const(p, st, C_T_END)):
+        if t + tol < x < best:
+            best = x
+    return best
+
+
+@njit(**JIT)
+def busy(t, p, st, m):
+    """Anything acting on the sample: the contact step applies (``core.simulate._step_size``)."""
+    for j in range(st[N_JOINT]):
+        if m[st[M_ENGAGED] + j] != 0.0:
+            return True
+    for e in range(st[N_SPRING]):
+        if m[st[M_SP_CONTACT] + e] != 0.0 and p[st[P_SP_ON] + e] != 0.0:
+            return True
+    for e in range(st[N_PUSHER]):
+        if m[st[M_PU_CONTACT] + e] != 0.0 and p[st[P_PU_ON] + e] != 0.0:
+            return True
+    KT = st[K_THRUSTER]
+    for e in range(st[N_THRUSTER]):
+        if p[st[P_T_ON] + e] != 0.0 and m[st[M_T_ON] + e] != 0.0:
+            tau = t - m[st[M_T_START] + e]
+            if tau < p[st[P_T_LAST] + e] or p[st[P_T_F] + KT * e + KT - 1] != 0.0:
+                return True
+    return False
+
+
+@njit(**JIT)
+def release(t, j, p, st, m, release_times):
+    """Release joint j at t: record it and start the thrusters waiting for it."""
+    m[st[M_ENGAGED] + j] = 0.0
+    release_times[j] = t
+    for e in range(st[N_THRUSTER]):
+        if st[st[S_T_AFTER] + e] == j:
+            m[st[M_T_START] + e] = t + p[st[P_T_DELAY] + e]
+
+
+@njit(**JIT)
+def scheduled_actions(t, p, st, m, release_times):
+    """Releases whose time has come, then ignitions (``core.simulate._scheduled_actions``)."""
+    tol = const(p, st, C_TOL)
+    changed = False
+    for j in range(st[N_JOINT]):
+        if m[st[M_ENGAGED] + j] != 0.0 and p[st[P_J_RELEASE] + j] <= t + tol:
+            release(t, j, p, st, m, release_times)
+            changed = True
+    for e in range(st[N_THRUSTER]):
+        if m[st[M_T_ON] + e] == 0.0 and m[st[M_T_START] + e] <= t + tol:
+            m[st[M_T_ON] + e] = 1.0
+            changed = True
+    return changed
+
+
+@njit(**JIT)
+def apply(t, fired, p, st, m, release_times):
+    """Actions of the fired columns (``core.events.apply``); True when any column fired."""
+    Ns, Np, L = st[N_SPRING], st[N_PUSHER], st[N_JOINT]
+    for e in range(Ns):
+        if fired[e]:
+            m[st[M_SP_CONTACT] + e] = 1.0 - m[st[M_SP_CONTACT] + e]
+    for e in range(Np):
+        if fired[Ns + e]:
+            m[st[M_PU_CONTACT] + e] = 1.0 - m[st[M_PU_CONTACT] + e]
+    c = Ns + Np + Np * st[K_PUSHER]
+    for j in range(L):
+        hit = fired[c + j] or fired[c + L + j] or fired[c + 2 * L + j] or fired[c + 3 * L + j]
+        if hit and m[st[M_ENGAGED] + j] != 0.0:
+            release(t, j, p, st, m, release_times)
+    for e in range(fired.shape[0]):
+        if fired[e]:
+            return True
+    return False
+
+
+@njit(**JIT)
+def settle(t, y, k, p, st, w, m, a, ev, fired, release_times):
+    """Mode events already due at this instant (``core.simulate._settle``)."""
+    ok = True
+    n = ev.shape[0]
+    for _ in range(4 * n + 1):
+        due = False
+        for e in range(n):
+            fired[e] = ev[e] <= 0.0 and not is_kink(st, e)
+            due |= fired[e]
+        if not due:
+            break
+        apply(t, fired, p, st, m, release_times)
+        scheduled_actions(t, p, st, m, release_times)
+        ok &= end_eval(t, y, k, p, st, w, m, a, ev)
+    return ok
+
+
+@njit(**JIT)
+def metrics(t, y, p, st, w, a, cl, tally):
+    """Fold an accepted state into the running maxima and clearance minima ``tally`` (see ``one``)."""
+    f_max, m_max, drift, cl_min, cl_time = tally
+    for j in range(st[N_JOINT]):
+        f_max[j] = max(f_max[j], a[st[A_JF] + j])
+        m_max[j] = max(m_max[j], a[st[A_JM] + j])
+        drift[j] = max(drift[j], a[st[A_JD] + j])
+    if st[N_PAIR]:
+        forces.kinematics(y, st, w)
+        distance.evaluate(y, p, st, w, cl)
+        for q in range(st[N_PAIR]):
+            if cl[q] < cl_min[q]:
+                cl_min[q] = cl[q]
+                cl_time[q] = t
+
+
+@njit(**JIT)
+def next_history(t, next_hist, p, st):
+    if t >= next_hist - const(p, st, C_TOL):
+        hdt = const(p, st, C_HISTORY_DT)
+        return min((math.floor(t / hdt + 0.5) + 1.0) * hdt, const(p, st, C_T_END))
+    return next_hist
+
+
+@njit(**JIT)
+def _phi(ev, sign0, live):
+    f = INF
+    for e in range(ev.shape[0]):
+        if live[e]:
+            f = min(f, sign0[e] * ev[e])
+    return f
+
+
+@njit(**JIT)
+def _finite(a):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[i, j]):
+                return False
+    return True
+
+
+@njit(**JIT)
+def locate(t0, y0, k0, ev0, h, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live):
+    """Cut the step at the first root of the live columns (``core.simulate._locate``).
+
+    ``T (4, N, 13)`` holds y1, k1 (the step's end, replaced by the state just past the root) and
+    the trial yt, kt. Returns (end time, solver ok).
+    """
+    y1, k1, yt, kt = T[0], T[1], T[2], T[3]
+    lo, hi = 0.0, 1.0
+    f_lo, f_hi = _phi(ev0, sign0, live), _phi(ev1, sign0, live)
+    side = 0
+    t1 = t0 + h
+    ok = True
+    for _ in range(MAX_ROOT_ITER):
+        if (hi - lo) * h <= ROOT_ATOL + ROOT_RTOL * abs(t0):
+            break
+        width = hi - lo
+        theta = min(max(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width), hi - 1e-3 * width)
+        ok &= rk4(t0, y0, theta * h, k0, p, st, w, m, at, S, yt)
+        tt = t0 + theta * h
+        ok &= end_eval(tt, yt, kt, p, st, w, m, at, evt)
+        ft = _phi(evt, sign0, live)
+        if ft <= 0.0:
+            if side == -1:
+                f_lo *= 0.5
+            hi, f_hi, side, t1 = theta, ft, -1, tt
+            _copy2(y1, yt)
+            _copy2(k1, kt)
+            _copy(ev1, evt)
+            _copy(a1, at)
+        elif ft > 0.0:
+            if side == 1:
+                f_hi *= 0.5
+            lo, f_lo, side = theta, ft, 1
+    return t1, ok
+
+
+@njit(**JIT)
+def initial_mode(p, st, m):
+    """The mode at t = 0 (``core.simulate._Run``)."""
+    for i in range(m.shape[0]):
+        m[i] = 0.0
+    for j in range(st[N_JOINT]):
+        m[st[M_ENGAGED] + j] = 1.0
+    for e in range(st[N_SPRING]):
+        m[st[M_SP_CONTACT] + e] = 1.0 if p[st[P_SP_ON] + e] != 0.0 and p[st[P_SP_PRELOAD] + e] > 0.0 else 0.0
+    for e in range(st[N_PUSHER]):
+        m[st[M_PU_CONTACT] + e] = p[st[P_PU_ON] + e]
+    for e in range(st[N_THRUSTER]):
+        m[st[M_T_START] + e] = p[st[P_T_START] + e] if st[st[S_T_AFTER] + e] < 0 else INF
+
+
+@njit(**JIT)
+def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
+    """Integrate sample b (parameter row ``p``) from ``out.y[b]`` to t_end; DONE or DEFER.
+
+    ``A (3, n_a)``: aux of the current state, the step's end and the trials; ``E (3, n_ev)``:
+    their event columns; ``Y (8, N, 13)``: y, k, then the stage buffers of ``rk4`` and ``locate``.
+    """
+    a, a1, at = A[0], A[1], A[2]
+    ev, ev1, evt = E[0], E[1], E[2]
+    y, k, S, T = Y[0], Y[1], Y[2:6], Y[6:10]
+    y1, k1 = T[0], T[1]
+    rel = out.release[b]
+    tally = (out.f_max[b], out.m_max[b], out.drift[b], out.cl_min[b], out.cl_time[b])
+    t_end, tol = const(p, st, C_T_END), const(p, st, C_TOL)
+    dt, free_dt = const(p, st, C_DT), const(p, st, C_FREE_DT)
+    _copy2(y, out.y[b])
+    initial_mode(p, st, m)
+    t = 0.0
+    scheduled_actions(t, p, st, m, rel)
+    ok = end_eval(t, y, k, p, st, w, m, a, ev)
+    ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
+    metrics(t, y, p, st, w, a, cl, tally)
+    next_hist = next_history(t, 0.0, p, st)
+    steps = 0
+    n = ev.shape[0]
+    while ok and t < t_end - tol:
+        nxt = next_scheduled(t, p, st, m, next_hist)
+        h = min(dt if busy(t, p, st, m) else free_dt, nxt - t)
+        t1 = nxt if abs(t + h - nxt) <= tol else t + h
+        ok &= rk4(t, y, h, k, p, st, w, m, at, S, y1)
+        ok &= end_eval(t1, y1, k1, p, st, w, m, a1, ev1)
+        crossed = False
+        for e in range(n):
+            s0 = 1.0
+            if is_kink(st, e):
+                s0 = 1.0 if ev[e] > 0.0 else (-1.0 if ev[e] < 0.0 else 0.0)
+            sign0[e] = s0
+            live[e] = s0 * ev[e] > 0.0
+            crossed |= live[e] and s0 * ev1[e] <= 0.0
+        if crossed:
+            t1, ok_root = locate(t, y, k, ev, h, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live)
+            ok &= ok_root
+        if not (ok and _finite(y1) and _finite(k1)):
+            ok = False
+            break
+        for e in range(n):
+            fired[e] = live[e] and sign0[e] * ev1[e] <= 0.0
+        t = t1
+        _copy2(y, y1)
+        _copy2(k, k1)
+        _copy(ev, ev1)
+        _copy(a, a1)
+        steps += 1
+        metrics(t, y, p, st, w, a, cl, tally)
+        changed = apply(t, fired, p, st, m, rel)
+        changed |= scheduled_actions(t, p, st, m, rel)
+        if changed:
+            ok &= end_eval(t, y, k, p, st, w, m, a, ev)
+            ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
+        next_hist = next_history(t, next_hist, p, st)
+    out.t[b] = t
+    _copy2(out.y[b], y)
+    out.steps[b] = steps
+    return DONE if ok else DEFER
+
+
+@njit(**ALLOCATING)
+def run(idx, P, st, out):
+    """Every sample of ``idx`` (rows of ``P``); ``out.status`` gets DONE or DEFER per sample."""
+    N, n = st[N_BODY], st[N_EVENT]
+    w, m = np.zeros(st[N_W]), np.zeros(st[N_M])
+    A, E = np.zeros((3, st[N_A])), np.zeros((3, n))
+    Y = np.zeros((10, N, 13))
+    fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
+    for i in range(idx.shape[0]):
+        b = idx[i]
+        out.status[b] = one(b, P[b], st, out, w, m, A, E, Y, fired, sign0, live, cl)

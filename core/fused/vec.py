@@ -1,0 +1,106 @@
+"""3-vector algebra on tuples and on flat buffers, for the compiled kernel.
+
+Tuples of floats stay in registers inside numba functions, so the kernel's inner loops allocate
+nothing and create no array views. ``at(a, i)`` reads the 3-vector at address i of a flat
+array; a 3x3 matrix at address i is row-major.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# No reference counting inside the kernel (``_nrt=False``): its functions only read and write
+# buffers that ``stepper.run`` allocates and holds, and the atomic counter updates on every array
+# passed were measured at more than half of the kernel's time.
+JIT = dict(cache=True, nogil=True, error_model="numpy", _nrt=False)
+ALLOCATING = dict(cache=True, nogil=True, error_model="numpy")
+
+
+@njit(**JIT)
+def at(a, i):
+    return (a[i], a[i + 1], a[i + 2])
+
+
+@njit(**JIT)
+def store(a, i, v):
+    a[i], a[i + 1], a[i + 2] = v[0], v[1], v[2]
+
+
+@njit(**JIT)
+def add_to(a, i, v, s=1.0):
+    a[i] += s * v[0]
+    a[i + 1] += s * v[1]
+    a[i + 2] += s * v[2]
+
+
+@njit(**JIT)
+def add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(**JIT)
+def sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(**JIT)
+def scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(**JIT)
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(**JIT)
+def norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@njit(**JIT)
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(**JIT)
+def mul(M, i, v):
+    """``R @ v`` for the row-major 3x3 ``R`` at address i of ``M``."""
+    return (M[i] * v[0] + M[i + 1] * v[1] + M[i + 2] * v[2],
+            M[i + 3] * v[0] + M[i + 4] * v[1] + M[i + 5] * v[2],
+            M[i + 6] * v[0] + M[i + 7] * v[1] + M[i + 8] * v[2])
+
+
+@njit(**JIT)
+def mul_t(M, i, v):
+    """``R.T @ v`` for the row-major 3x3 ``R`` at address i of ``M``."""
+    return (M[i] * v[0] + M[i + 3] * v[1] + M[i + 6] * v[2],
+            M[i + 1] * v[0] + M[i + 4] * v[1] + M[i + 7] * v[2],
+            M[i + 2] * v[0] + M[i + 5] * v[1] + M[i + 8] * v[2])
+
+
+@njit(**JIT)
+def quat_to_matrix(y, n, M, i):
+    """Rotation matrix of body n's quaternion in the state ``y (N, 13)``, written row-major at
+    address i of ``M`` (the formula of ``core.quaternion.to_matrix``)."""
+    w, x, yy_, z = y[n, 6], y[n, 7], y[n, 8], y[n, 9]
+    xx, yy, zz = x * x, yy_ * yy_, z * z
+    xy, xz, yz = x * yy_, x * z, yy_ * z
+    wx, wy, wz = w * x, w * yy_, w * z
+    M[i], M[i + 1], M[i + 2] = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)
+    M[i + 3], M[i + 4], M[i + 5] = 2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)
+    M[i + 6], M[i + 7], M[i + 8] = 2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)
+
+
+@njit(**JIT)
+def interp(x, a, i, j, K):
+    """``core.tables.interp`` for one element: breakpoints ``a[i:i+K]``, values ``a[j:j+K]``."""
+    k0 = 0
+    for k in range(1, K - 1):
+        if a[i + k] <= x:
+            k0 += 1
+    x0, x1 = a[i + k0], a[i + k0 + 1]
+    w = min(max((x - x0) / (x1 - x0), 0.0), 1.0)
+    return a[j + k0] + w * (a[j + k0 + 1] - a[j + k0])

@@ -1,0 +1,159 @@
+"""The compiled kernel (``core.fused``) against the numpy reference path, case by case.
+
+Both paths evaluate the same formulas, the kernel in another order (torque terms in body axes,
+the Schur system by Cholesky instead of LU), so they differ by rounding only: states and metrics
+agree to 1e-9 relative (with 1e-9 absolute for quantities that are zero), events are located to
+the same 1e-12 s bracket, so release times and step counts agree exactly or to 1e-10 s. A
+physics error in either path (a wrong arm, a missed event, a mode switched one step late) moves
+these by orders of magnitude more. The physics itself is checked on the numpy path
+(``test_physics``, ``test_drift``): agreement here carries it over to the kernel.
+"""
+
+import numpy as np
+import pytest
+
+import examples
+from core.simulate import simulate
+from service.compile import compile_scenario
+from service.sampling import Design
+from service.validation import load, validate
+from tests.core.test_physics import FREEDOM_CASES, WELD, thruster
+from tests.helpers import two_bodies
+
+FIELDS = ("y_end", "t_end", "clearance_min", "clearance_min_time", "joint_force_max", "joint_moment_max",
+          "joint_release_time", "joint_drift_max", "separation_distance_end", "separation_velocity_end",
+          "relative_angle_end")
+
+
+def both(model, params, history=()):
+    return (simulate(model, params, history, engine="numba"), simulate(model, params, history, engine="numpy"))
+
+
+def assert_same(fast, ref):
+    assert fast.status.tolist() == ref.status.tolist()
+    assert fast.error == ref.error
+    assert fast.warnings == ref.warnings
+    np.testing.assert_array_equal(fast.steps, ref.steps)
+    for name in FIELDS:
+        a, b = getattr(fast, name), getattr(ref, name)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True, err_msg=name)
+
+
+# example: (samples, t_end override, release override). payload_kickoff's weld holds for 10 s of
+# 1 ms steps, which the numpy path takes a minute over at this batch size, so it is released
+# at 0.5 s here; composite_orbit's 2000 s belong to the drift test.
+EXAMPLES = {"stage_skirt": (24, None, {}), "lea_pusher": (24, None, {}),
+            "payload_kickoff": (8, 1.5, {"joints.interface_ring.release.at": 0.5}), "composite_orbit": (10, 200.0, {})}
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLES))
+def test_examples_with_their_dispersions(name):
+    """Dispersed samples of every bundled example the kernel runs (lea_hypersonic has aero)."""
+    sc = load(examples.path(f"{name}.yaml"))
+    n, t_end, release = EXAMPLES[name]
+    if t_end is not None:
+        sc = validate({**sc.model_dump(mode="json", exclude_none=True),
+                       "simulation": {**sc.simulation.model_dump(mode="json", exclude_none=True), "t_end": t_end}})
+    drawn = {**Design.of(sc).inputs(np.arange(n)), **{k: np.full(n, v) for k, v in release.items()}}
+    model, params = compile_scenario(sc, drawn, n)
+    assert_same(*both(model, params))
+
+
+def two(joints, forces, **kw):
+    sc = validate(two_bodies(joints, forces, **kw))
+    return compile_scenario(sc, None, 3)
+
+
+LOADS = [thruster("tx", [1.2, 0.6, 0.4], [1, 0, 0], 300.0), thruster("ty", [1.5, 0.1, 0.5], [0, 1, 0], 250.0),
+         thruster("tz", [1.1, 0.7, -0.05], [0, 0, 1], 200.0)]
+
+
+@pytest.mark.parametrize("jtype", sorted(FREEDOM_CASES) + ["universal"])
+def test_every_joint_type(jtype):
+    extra = ({"axis": [1, 0, 0], "axis2": [0, 1, 0]} if jtype == "universal" else FREEDOM_CASES[jtype][0])
+    joint = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": jtype, **extra,
+             "release": {"at": 0.07}}
+    assert_same(*both(*two([joint], LOADS, t_end=0.2)))
+
+
+def test_releases_by_force_and_travel_pushers_and_delayed_thrusters():
+    """A weld breaking at its force limit (a located state event) and a slider released at its
+    travel limit by a time-table pusher, starting a thruster 10 ms later."""
+    ramp = {"name": "t", "type": "thruster", "body": "b", "point": [1.2, 0, 0], "direction": [1, 0, 0],
+            "thrust": {"time": [0.0, 1.0], "force": [0.0, 1.0e4]}}
+    assert_same(*both(*two([dict(WELD, release={"force_limit": 1000.0})], [ramp], t_end=0.3)))
+    slider = {"name": "j", "bodies": ["a", "b"], "location": [0, 0, 0], "type": "slider", "axis": [1, 0, 0],
+              "release": {"travel_limit": 0.05}}
+    push = {"name": "p", "type": "pusher", "bodies": ["a", "b"], "attach": [0, 0, 0], "direction": [1, 0, 0],
+            "force_vs_time": {"time": [0.0, 0.1, 5.0], "force": [400.0, 300.0, 300.0]}, "stroke": 10.0}
+    after = {"name": "t", "type": "thruster", "body": "b", "point": [1.2, 0.1, 0], "direction": [1, 0, 0.1],
+             "thrust": {"time": [0.0, 0.05, 1.0], "force": [50.0, 80.0, 0.0]},
+             "start": {"after_release_of": "j", "delay": 0.01}}
+    assert_same(*both(*two([slider], [push, after], t_end=0.6)))
+
+
+@pytest.mark.parametrize("gravity", [{"model": "uniform", "vector": [0.0, 0.0, -9.81]},
+                                     {"model": "j2", "mu": 3.986004418e14, "j2": 1.08263e-3, "radius": 6378137.0}])
+def test_gravity_springs_and_every_clearance_kind(gravity):
+    """Extension pusher with breakpoints (kink events), a damped spring, and sphere, point (a
+    sphere of radius 0), capsule and tube geometry in every pairing the model expands."""
+    doc = two_bodies([dict(WELD, release={"at": 0.02})], [
+        {"name": "s", "type": "spring", "bodies": ["a", "b"], "attach": [0, 0.5, 0], "direction": [1, 0, 0],
+         "preload": 800.0, "stiffness": 4000.0, "damping": 30.0, "stroke": 0.1},
+        {"name": "p", "type": "pusher", "bodies": ["a", "b"], "attach": [0, -0.4, 0.1], "direction": [1, 0, 0],
+         "force_vs_extension": {"extension": [0.0, 0.02, 0.05], "force": [300.0, 500.0, 100.0]}, "stroke": 0.05}],
+        t_end=0.4, environment={"gravity": gravity})
+    if gravity["model"] == "j2":
+        doc["stack"] = {"position": [6.9e6, 0, 0], "velocity": [0, 7600.0, 0], "attitude": {"quaternion": [1, 0, 0, 0]},
+                        "angular_velocity": [0.01, -0.02, 0.005]}
+    doc["bodies"][0]["geometry"] = [{"name": "cap", "type": "capsule", "a": [-1, 0, 0], "b": [0, 0, 0], "radius": 0.3},
+                                    {"name": "ball", "type": "sphere", "center": [0, 0.8, 0], "radius": 0.1},
+                                    {"name": "tube", "type": "tube", "a": [-1, 0, 0], "b": [0, 0, 0], "radius": 0.9}]
+    doc["bodies"][1]["geometry"] = [{"name": "nose", "type": "capsule", "a": [0.3, 0, 0], "b": [2, 0, 0], "radius": 0.2},
+                                    {"name": "tip", "type": "sphere", "center": [0.2, 0.8, 0], "radius": 0.0},
+                                    {"name": "ring", "type": "ring", "center": [0.1, 0, 0], "axis": [1, 0, 0],
+                                     "radius": 0.5, "count": 8}]
+    doc["clearance"] = [{"name": n, "between": [f"b.{x}", f"a.{y}"]} for n, x, y in
+                        (("cc", "nose", "cap"), ("ps", "tip", "ball"), ("pc", "tip", "cap"), ("pt", "ring", "tube"),
+                         ("ring_ball", "ring", "ball"))]
+    sc = validate(doc)
+    drawn = {"bodies.b.mass": np.array([400.0, 380.0, 420.0]), "forces.s.preload": np.array([800.0, 700.0, 900.0])}
+    assert_same(*both(*compile_scenario(sc, drawn, 3)))
+
+
+def test_samples_handed_back_keep_the_reference_semantics():
+    """Redundant welds (the pseudo-inverse split and its warning) and a non-finite sample (failed
+    with its message) are rerun by the numpy path; their neighbours stay on the kernel."""
+    th = [thruster("t", [1.5, 0.3, 0.2], [0.3, 1.0, 0.2], 500.0)]
+    fast, ref = both(*two([WELD, dict(WELD, name="j2")], th, t_end=0.1))
+    assert_same(fast, ref)
+    assert all("redundant" in w[0] for w in fast.warnings)
+    sc = validate(two_bodies([dict(WELD, release={"at": 0.01})], [], t_end=0.05))
+    fast, ref = both(*compile_scenario(sc, {"bodies.b.mass": np.array([400.0, np.nan, 410.0])}, 3))
+    assert_same(fast, ref)
+    assert fast.status.tolist() == [0, 1, 0] and "non-finite" in fast.error[1]
+
+
+def test_history_samples_run_on_the_reference_path():
+    """History rows come from the numpy path (the kernel records none), mapped to their batch
+    positions; the other samples' results do not depend on which samples were recorded."""
+    sc = load(examples.path("stage_skirt.yaml"))
+    model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(6)), 6)
+    fast, ref = both(model, params, history=[4, 1])
+    assert_same(fast, ref)
+    for name in ("sample", "t", "y", "joint_force", "clearance"):
+        np.testing.assert_allclose(np.concatenate(getattr(fast.history, name)),
+                                   np.concatenate(getattr(ref.history, name)), rtol=1e-12, atol=1e-12)
+    assert set(np.concatenate(fast.history.sample).tolist()) == {1, 4}
+
+
+def test_unsupported_models_name_the_reason():
+    bushing = {"name": "bu", "type": "bushing", "bodies": ["a", "b"], "location": [0, 0, 0],
+               "stiffness": [1e6] * 6, "damping": [1e3] * 6, "release": {"at": 0.01}}
+    model, params = two([], [bushing], t_end=0.05)
+    with pytest.raises(ValueError, match="numba engine does not run models with bushings"):
+        simulate(model, params, engine="numba")
+    auto, ref = simulate(model, params), simulate(model, params, engine="numpy")
+    assert_same(auto, ref)
+    with pytest.raises(ValueError, match="engine must be one of"):
+        simulate(model, params, engine="fortran")
