@@ -110,7 +110,7 @@ class _Run:
 
     def absorb(self, rows: np.ndarray, sub: "_Run") -> None:
         """Take the outcome of ``sub``, a run of the samples ``rows`` of this batch."""
-        for name in ("t", "y", "status", "redundant", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift"):
+        for name in fused.RUNNING + ("status", "redundant"):
             getattr(self, name)[rows] = getattr(sub, name)
         for i, r in enumerate(rows):
             self.error[r] = sub.error[i]
@@ -149,9 +149,8 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
         _integrate(run)
         return _result(run)
     rest = np.setdiff1d(np.arange(run.B), hist)
-    arrays = dict(t=run.t, y=run.y, steps=run.steps, release=run.release, cl_min=run.cl_min,
-                  cl_time=run.cl_time, f_max=run.f_max, m_max=run.m_max, drift=run.drift)
-    deferred = rest[fused.integrate(model, params, rest, run.y, arrays)] if len(rest) else rest
+    arrays = {name: getattr(run, name) for name in fused.RUNNING}
+    deferred = rest[fused.integrate(model, params, rest, arrays)] if len(rest) else rest
     redo = np.union1d(hist, deferred)
     if len(redo):
         sub = _Run(model, params.take(redo), np.searchsorted(redo, hist))

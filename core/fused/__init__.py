@@ -15,21 +15,22 @@ from core.fused import layout, stepper
 from core.fused.layout import unsupported
 from core.model import Model, Params
 
-__all__ = ["integrate", "unsupported"]
+__all__ = ["RUNNING", "integrate", "unsupported"]
+
+# the running arrays of core.simulate that the kernel reads and writes, in stepper.Out's order
+RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift")
 
 
-def integrate(model: Model, params: Params, idx: np.ndarray, y0: np.ndarray, out: dict) -> np.ndarray:
-    """Run samples ``idx (M,)`` of the batch from ``y0 (B, N, 13)`` into the arrays of ``out``.
+def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
+    """Run samples ``idx (M,)`` of the batch in the arrays of ``out``, in place.
 
-    ``out`` holds the running arrays of ``core.simulate`` (``t (B,)``, ``y (B, N, 13)``,
-    ``steps``, ``release (B, L)``, ``cl_min``/``cl_time (B, P)``, ``f_max``/``m_max``/``drift
-    (B, L)``), initialised as that path initialises them. Returns the positions in ``idx`` that
-    must be rerun by the numpy path.
+    ``out`` maps the names of ``RUNNING`` to the running arrays of ``core.simulate`` (``t (B,)``,
+    ``y (B, N, 13)`` holding the initial states, ``steps``, ``release (B, L)``,
+    ``cl_min``/``cl_time (B, P)``, ``f_max``/``m_max``/``drift (B, L)``), initialised as that
+    path initialises them. Returns the positions in ``idx`` that must be rerun by the numpy path.
     """
     status = np.zeros(params.batch, np.int64)
-    o = stepper.Out(out["t"], out["y"], status, out["steps"], out["release"], out["cl_min"], out["cl_time"],
-                    out["f_max"], out["m_max"], out["drift"])
-    out["y"][:] = y0
+    o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
     p, st = layout.build(model, params)
     stepper.run(np.ascontiguousarray(idx, np.int64), p, st, o)
     return np.flatnonzero(status[idx] == stepper.DEFER)

@@ -2,7 +2,7 @@
 
 A numba call that takes a tuple of many arrays pays for every member at every call (reference
 counts and the copy of each array's descriptor): with the scenario's forty-odd arrays that was
-about 1 us per right-hand side, more than its arithmetic. So the kernel reads four flat arrays:
+about 1 us per right-hand side, more than its arithmetic. So the kernel reads five flat arrays:
 
 - ``p (B, n_p)`` float: every per-sample number of the parameter block, one row per sample;
 - ``st (n_st,)`` int: element counts, topology (body indices, blocked axes) and the address of

@@ -340,7 +340,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
     """Integrate sample b (parameter row ``p``) from ``out.y[b]`` to t_end; DONE or DEFER.
 
     ``A (3, n_a)``: aux of the current state, the step's end and the trials; ``E (3, n_ev)``:
-    their event columns; ``Y (8, N, 13)``: y, k, then the stage buffers of ``rk4`` and ``locate``.
+    their event columns; ``Y (10, N, 13)``: y, k, then the stage buffers of ``rk4`` and ``locate``.
     """
     a, a1, at = A[0], A[1], A[2]
     ev, ev1, evt = E[0], E[1], E[2]
