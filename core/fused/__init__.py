@@ -9,11 +9,39 @@ redundant constraint sets).
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numpy as np
 
-from core.fused import layout, stepper
-from core.fused.layout import unsupported
-from core.model import Model, Params
+
+def _drop_stale_cache(here: Path = Path(__file__).parent) -> None:
+    """Numba keys a cached function on its own source file only, but ``stepper.run`` carries
+    the compiled code of every module here: an edit to ``forces.py`` alone would keep running
+    the old code. So the cache of this package is dropped whenever any of its sources changes
+    (an unwritable cache directory is numba's to handle: it then caches elsewhere)."""
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(here.glob("*.py")))).hexdigest()
+    cache = here / "__pycache__"
+    stamp = cache / "fused-sources.sha256"
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    try:
+        for f in cache.glob("*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:
+        pass
+
+
+_drop_stale_cache()
+
+from core.fused import layout, stepper  # noqa: E402  (after the cache check)
+from core.fused.layout import unsupported  # noqa: E402
+from core.model import Model, Params  # noqa: E402
 
 __all__ = ["RUNNING", "integrate", "unsupported"]
 

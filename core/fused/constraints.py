@@ -180,20 +180,29 @@ def _schur(p, st, w, m, K):
 
 
 @njit(**JIT)
+def any_engaged(st, mode):
+    for j in range(st[N_JOINT]):
+        if mode[st[M_ENGAGED] + j] != 0.0:
+            return True
+    return False
+
+
+@njit(**JIT)
+def clear(st, aux):
+    """Zero the joint aux: the values of a joint that is not engaged (``core.dynamics``)."""
+    for j in range(st[N_JOINT]):
+        for key in (A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE):
+            aux[st[key] + j] = 0.0
+
+
+@njit(**JIT)
 def apply(y, p, st, w, mode, aux):
-    """Add the constraint accelerations to ``w[W_DU]``; the joint aux into ``aux``.
+    """Add the constraint accelerations to ``w[W_DU]`` (``[a_W, alpha_W]`` per body, filled by
+    ``forces.rhs``); the joint aux of the engaged joints into ``aux``, cleared beforehand.
 
     Returns False when the sample needs the reference path (see module docstring).
     """
     L = st[N_JOINT]
-    for j in range(L):
-        for key in (A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE):
-            aux[st[key] + j] = 0.0
-    engaged = False
-    for j in range(L):
-        engaged |= mode[st[M_ENGAGED] + j] != 0.0
-    if not engaged:
-        return True
     m = assemble(y, p, st, w, mode, aux)
     if m == 0:
         return True

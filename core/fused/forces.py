@@ -114,24 +114,31 @@ def rhs(t, y, dy, p, st, w, m, aux):
     """
     kinematics(y, st, w)
     applied(t, y, p, st, w, m, aux)
+    joints = constraints.any_engaged(st, m)
     for n in range(st[N_BODY]):
         r = st[W_R] + 9 * n
         w_B = (y[n, 10], y[n, 11], y[n, 12])
-        ii = st[P_INERTIA] + 9 * n
-        torque_B = sub(mul_t(w, r, at(w, st[W_T] + 3 * n)), cross(w_B, mul(p, ii, w_B)))
-        store(w, st[W_DU] + 6 * n, scale(1.0 / p[st[P_MASS] + n], at(w, st[W_F] + 3 * n)))
-        store(w, st[W_DU] + 6 * n + 3, mul(w, r, mul(p, st[P_INV_INERTIA] + 9 * n, torque_B)))
+        torque_B = sub(mul_t(w, r, at(w, st[W_T] + 3 * n)), cross(w_B, mul(p, st[P_INERTIA] + 9 * n, w_B)))
+        acc = scale(1.0 / p[st[P_MASS] + n], at(w, st[W_F] + 3 * n))
+        dw_B = mul(p, st[P_INV_INERTIA] + 9 * n, torque_B)
+        qw, qx, qy, qz = y[n, 6], y[n, 7], y[n, 8], y[n, 9]
+        dy[n, 0], dy[n, 1], dy[n, 2] = y[n, 3], y[n, 4], y[n, 5]
+        dy[n, 3], dy[n, 4], dy[n, 5] = acc[0], acc[1], acc[2]
+        dy[n, 6] = 0.5 * (-qx * w_B[0] - qy * w_B[1] - qz * w_B[2])
+        dy[n, 7] = 0.5 * (qw * w_B[0] + qy * w_B[2] - qz * w_B[1])
+        dy[n, 8] = 0.5 * (qw * w_B[1] - qx * w_B[2] + qz * w_B[0])
+        dy[n, 9] = 0.5 * (qw * w_B[2] + qx * w_B[1] - qy * w_B[0])
+        dy[n, 10], dy[n, 11], dy[n, 12] = dw_B[0], dw_B[1], dw_B[2]
+        if joints:      # the constraint solve works on [a_W, alpha_W]
+            store(w, st[W_DU] + 6 * n, acc)
+            store(w, st[W_DU] + 6 * n + 3, mul(w, r, dw_B))
+    constraints.clear(st, aux)
+    if not joints:
+        return True
     ok = constraints.apply(y, p, st, w, m, aux)
     for n in range(st[N_BODY]):
         du = st[W_DU] + 6 * n
-        qw, qx, qy, qz = y[n, 6], y[n, 7], y[n, 8], y[n, 9]
-        wx, wy, wz = y[n, 10], y[n, 11], y[n, 12]
-        dy[n, 0], dy[n, 1], dy[n, 2] = y[n, 3], y[n, 4], y[n, 5]
         dy[n, 3], dy[n, 4], dy[n, 5] = w[du], w[du + 1], w[du + 2]
-        dy[n, 6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
-        dy[n, 7] = 0.5 * (qw * wx + qy * wz - qz * wy)
-        dy[n, 8] = 0.5 * (qw * wy - qx * wz + qz * wx)
-        dy[n, 9] = 0.5 * (qw * wz + qx * wy - qy * wx)
         dw = mul_t(w, st[W_R] + 9 * n, at(w, du + 3))
         dy[n, 10], dy[n, 11], dy[n, 12] = dw[0], dw[1], dw[2]
     return ok

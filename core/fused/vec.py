@@ -16,56 +16,57 @@ from numba import njit
 # passed were measured at more than half of the kernel's time.
 JIT = dict(cache=True, nogil=True, error_model="numpy", _nrt=False)
 ALLOCATING = dict(cache=True, nogil=True, error_model="numpy")
+SMALL = dict(JIT, inline="always")
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def at(a, i):
     return (a[i], a[i + 1], a[i + 2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def store(a, i, v):
     a[i], a[i + 1], a[i + 2] = v[0], v[1], v[2]
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def add_to(a, i, v, s=1.0):
     a[i] += s * v[0]
     a[i + 1] += s * v[1]
     a[i + 2] += s * v[2]
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def scale(s, a):
     return (s * a[0], s * a[1], s * a[2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def norm(a):
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def mul(M, i, v):
     """``R @ v`` for the row-major 3x3 ``R`` at address i of ``M``."""
     return (M[i] * v[0] + M[i + 1] * v[1] + M[i + 2] * v[2],
@@ -73,7 +74,7 @@ def mul(M, i, v):
             M[i + 6] * v[0] + M[i + 7] * v[1] + M[i + 8] * v[2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def mul_t(M, i, v):
     """``R.T @ v`` for the row-major 3x3 ``R`` at address i of ``M``."""
     return (M[i] * v[0] + M[i + 3] * v[1] + M[i + 6] * v[2],
@@ -81,7 +82,7 @@ def mul_t(M, i, v):
             M[i + 2] * v[0] + M[i + 5] * v[1] + M[i + 8] * v[2])
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def quat_to_matrix(y, n, M, i):
     """Rotation matrix of body n's quaternion in the state ``y (N, 13)``, written row-major at
     address i of ``M`` (the formula of ``core.quaternion.to_matrix``)."""
@@ -94,7 +95,7 @@ def quat_to_matrix(y, n, M, i):
     M[i + 6], M[i + 7], M[i + 8] = 2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def interp(x, a, i, j, K):
     """``core.tables.interp`` for one element: breakpoints ``a[i:i+K]``, values ``a[j:j+K]``."""
     k0 = 0

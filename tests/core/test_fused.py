@@ -157,3 +157,21 @@ def test_unsupported_models_name_the_reason():
     assert_same(auto, ref)
     with pytest.raises(ValueError, match="engine must be one of"):
         simulate(model, params, engine="fortran")
+
+
+def test_cache_is_dropped_when_any_kernel_source_changes(tmp_path):
+    """numba checks only a function's own file; the package check covers its siblings."""
+    from core.fused import _drop_stale_cache
+    (tmp_path / "forces.py").write_text("x = 1\n")
+    (tmp_path / "stepper.py").write_text("y = 2\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    (cache / "stepper.run-1.py311.nbi").write_text("old")
+    _drop_stale_cache(tmp_path)
+    assert not (cache / "stepper.run-1.py311.nbi").exists()
+    (cache / "stepper.run-1.py311.nbi").write_text("new")
+    _drop_stale_cache(tmp_path)                      # sources unchanged: the cache stays
+    assert (cache / "stepper.run-1.py311.nbi").exists()
+    (tmp_path / "forces.py").write_text("x = 3\n")
+    _drop_stale_cache(tmp_path)                      # a sibling changed: dropped again
+    assert not (cache / "stepper.run-1.py311.nbi").exists()
