@@ -15,6 +15,11 @@ import numpy as np
 from core.bodies import Kinematics, rotate_fixed
 from core.model import ClearanceModel
 
+# The time of a pair's minimum clearance is the first instant the running minimum drops by more
+# than this: a plateau (a rigid phase, a point riding along a wall) then has the time where it
+# starts, not the step where rounding happens to be lowest, so both engines report the same time.
+MIN_TIME_TIE = 1e-9     # m
+
 
 def to_world(kin: Kinematics, body: np.ndarray, p_stack: np.ndarray, cg: np.ndarray) -> np.ndarray:
     """Body-fixed points ``p_stack (B, R, 3)`` on bodies ``body (R,)``: inertial ``(B, R, 3)``."""

@@ -370,9 +370,9 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     run.drift[gi] = np.maximum(run.drift[gi], drift)
     if run.model.clearance.n_pair:
         cl = clearance.evaluate(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
-        better = cl < run.cl_min[gi]
-        run.cl_min[gi] = np.where(better, cl, run.cl_min[gi])
+        better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
         run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
+        run.cl_min[gi] = np.minimum(run.cl_min[gi], cl)
 
 
 def _record(run: _Run, gi: np.ndarray, aux: Aux) -> None:

@@ -20,12 +20,12 @@ from core.fused.kin import point
 from core.fused.layout import (
     A_JANGLE, A_JD, A_JF, A_JM, A_JTRAVEL, M_ENGAGED, N_BODY, N_JOINT, P_ETA, P_INV_INERTIA, P_J_FRAME, P_J_LOC,
     P_MASS, S_J_A, S_J_B, S_J_BLOCKED, S_J_ROT, W_A, W_AXES, W_BODY, W_C, W_CH, W_CHINV, W_DU, W_DX, W_EA, W_EB,
-    W_INV_I, W_J, W_JM, W_JOINT, W_KIND, W_R, W_RES, W_RHS, W_S, W_WW, W_X,
+    W_INV_I, W_INV_M, W_J, W_JM, W_JOINT, W_KIND, W_R, W_RES, W_RHS, W_S, W_WW, W_X,
 )
-from core.fused.vec import JIT, add, at, cross, dot, mul, norm, scale, store, sub
+from core.fused.vec import JIT, SMALL, add, at, cross, dot, mul, norm, scale, store, sub
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def _row(st, w, m, a, b, j, kind, lin_b, ang_a, ang_b, c, axis):
     """Row m: ``-lin_b`` and ``ang_a`` on body a, ``lin_b`` and ``ang_b`` on body b."""
     r = st[W_J] + 12 * m
@@ -90,7 +90,7 @@ def assemble(y, p, st, w, mode, aux):
     return m
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def _cholesky(w, A, C, K, m, eps):
     """Lower factor at ``C`` of ``A[:m, :m] + eps I`` (row stride K); False unless positive definite."""
     for i in range(m):
@@ -107,7 +107,7 @@ def _cholesky(w, A, C, K, m, eps):
     return True
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def _solve(w, C, K, m, rhs, out):
     """``out = (C C^T)^-1 rhs`` for the factor at C; ``rhs`` and ``out`` are addresses."""
     for i in range(m):
@@ -122,7 +122,7 @@ def _solve(w, C, K, m, rhs, out):
         w[out + i] = s / w[C + K * i + i]
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def _inverse_diagonal_max(w, C, Ci, K, m):
     """max_k of ``((C C^T)^-1)_kk`` from the inverse factor, written at Ci."""
     worst = 0.0
@@ -144,42 +144,52 @@ def _inverse_diagonal_max(w, C, Ci, K, m):
 
 
 @njit(**JIT)
-def _schur(p, st, w, m, K):
-    """Scaled Schur matrix at ``W_A`` and right-hand side at ``W_RHS`` of the m active rows."""
-    A, J, JM, body = st[W_A], st[W_J], st[W_JM], st[W_BODY]
-    for q in range(m):
-        for i in range(2):
-            n = int(w[body + 2 * q + i])
-            inv_m = 1.0 / p[st[P_MASS] + n]
-            r = J + 12 * q + 6 * i
-            for k in range(3):
-                w[JM + 12 * q + 6 * i + k] = w[r + k] * inv_m
-            store(w, JM + 12 * q + 6 * i + 3, mul(w, st[W_INV_I] + 9 * n, at(w, r + 3)))
-    for q in range(m):
-        rhs = w[st[W_C] + q]
-        for i in range(2):
-            n = int(w[body + 2 * q + i])
-            for k in range(6):
-                rhs -= w[J + 12 * q + 6 * i + k] * w[st[W_DU] + 6 * n + k]
-        w[st[W_RHS] + q] = rhs
-        for r in range(q + 1):
-            s = 0.0
-            for i in range(2):
-                for k in range(2):
-                    if w[body + 2 * q + i] == w[body + 2 * r + k]:
-                        for c in range(6):
-                            s += w[JM + 12 * q + 6 * i + c] * w[J + 12 * r + 6 * k + c]
-            w[A + K * q + r] = w[A + K * r + q] = s
-    for q in range(m):
-        w[st[W_S] + q] = 1.0 / math.sqrt(w[A + K * q + q])
-    for q in range(m):
-        sq = w[st[W_S] + q]
-        w[st[W_RHS] + q] *= sq
-        for r in range(m):
-            w[A + K * q + r] *= sq * w[st[W_S] + r]
+def _dot6(w, i, j):
+    return (w[i] * w[j] + w[i + 1] * w[j + 1] + w[i + 2] * w[j + 2]
+            + w[i + 3] * w[j + 3] + w[i + 4] * w[j + 4] + w[i + 5] * w[j + 5])
 
 
 @njit(**JIT)
+def _schur(p, st, w, m, K):
+    """Scaled Schur matrix at ``W_A`` and right-hand side at ``W_RHS`` of the m active rows.
+
+    Needs the inverse masses and inertias of ``W_INV_M`` and ``W_INV_I``.
+    """
+    A, J, JM, body, S, RHS = st[W_A], st[W_J], st[W_JM], st[W_BODY], st[W_S], st[W_RHS]
+    for q in range(m):
+        for i in range(2):
+            n = int(w[body + 2 * q + i])
+            r, o = J + 12 * q + 6 * i, JM + 12 * q + 6 * i
+            inv_m = w[st[W_INV_M] + n]
+            w[o], w[o + 1], w[o + 2] = w[r] * inv_m, w[r + 1] * inv_m, w[r + 2] * inv_m
+            store(w, o + 3, mul(w, st[W_INV_I] + 9 * n, at(w, r + 3)))
+    for q in range(m):
+        q0, q1 = w[body + 2 * q], w[body + 2 * q + 1]
+        a0, a1 = int(q0), int(q1)
+        w[RHS + q] = (w[st[W_C] + q] - _dot6(w, J + 12 * q, st[W_DU] + 6 * a0)
+                      - _dot6(w, J + 12 * q + 6, st[W_DU] + 6 * a1))
+        for r in range(q + 1):
+            r0, r1 = w[body + 2 * r], w[body + 2 * r + 1]
+            s = 0.0
+            if q0 == r0:
+                s += _dot6(w, JM + 12 * q, J + 12 * r)
+            if q0 == r1:
+                s += _dot6(w, JM + 12 * q, J + 12 * r + 6)
+            if q1 == r0:
+                s += _dot6(w, JM + 12 * q + 6, J + 12 * r)
+            if q1 == r1:
+                s += _dot6(w, JM + 12 * q + 6, J + 12 * r + 6)
+            w[A + K * q + r] = w[A + K * r + q] = s
+    for q in range(m):
+        w[S + q] = 1.0 / math.sqrt(w[A + K * q + q])
+    for q in range(m):
+        sq = w[S + q]
+        w[RHS + q] *= sq
+        for r in range(m):
+            w[A + K * q + r] *= sq * w[S + r]
+
+
+@njit(**SMALL)
 def any_engaged(st, mode):
     for j in range(st[N_JOINT]):
         if mode[st[M_ENGAGED] + j] != 0.0:
@@ -187,7 +197,7 @@ def any_engaged(st, mode):
     return False
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def clear(st, aux):
     """Zero the joint aux: the values of a joint that is not engaged (``core.dynamics``)."""
     for j in range(st[N_JOINT]):
@@ -209,6 +219,7 @@ def apply(y, p, st, w, mode, aux):
     K = 6 * L
     for n in range(st[N_BODY]):
         # R I^-1 R^T, the inverse inertia in inertial axes, one column of I^-1 R^T at a time
+        w[st[W_INV_M] + n] = 1.0 / p[st[P_MASS] + n]
         r, ii, out = st[W_R] + 9 * n, st[P_INV_INERTIA] + 9 * n, st[W_INV_I] + 9 * n
         for k in range(3):
             col = mul(w, r, mul(p, ii, (w[r + 3 * k], w[r + 3 * k + 1], w[r + 3 * k + 2])))

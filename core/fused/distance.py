@@ -6,24 +6,23 @@ import math
 
 from numba import njit
 
-from core.fused.kin import position
-from core.fused.layout import N_CL_ROW, P_CL_POINTS, P_CL_RADII, P_CL_SIDE, S_CL_B1, S_CL_B2, S_CL_KIND, S_CL_PAIR
-from core.fused.vec import JIT, add, at, dot, norm, scale, sub
+from core.fused.layout import N_CL_ROW, P_CG, P_CL_POINTS, P_CL_RADII, P_CL_SIDE, S_CL_B1, S_CL_B2, S_CL_KIND, S_CL_PAIR, W_R
+from core.fused.vec import JIT, SMALL, add, at, dot, mul_t, norm, scale, sub
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def _clip(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def point_segment(p, a, b):
     ab = sub(b, a)
     t = _clip(dot(sub(p, a), ab) / max(dot(ab, ab), 1e-300), 0.0, 1.0)
     return norm(sub(sub(p, a), scale(t, ab)))
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def segment_segment(p1, q1, p2, q2):
     """Ericson 5.1.9, with the branches of ``core.clearance.segment_segment``."""
     d1, d2, r = sub(q1, p1), sub(q2, p2), sub(p1, p2)
@@ -50,7 +49,7 @@ def segment_segment(p1, q1, p2, q2):
     return norm(sub(add(p1, scale(s, d1)), add(p2, scale(t, d2))))
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def point_tube(p, a, b, radius, side):
     ab = sub(b, a)
     length = norm(ab)
@@ -62,28 +61,60 @@ def point_tube(p, a, b, radius, side):
     return math.hypot(xi - _clip(xi, 0.0, length), rho - radius)
 
 
+@njit(**SMALL)
+def relative(y, p, st, w, n1, n2):
+    """``(R, t)`` taking body n1's stack coordinates to body n2's: ``x2 = R x1 + t``, R row-major."""
+    r1, r2 = st[W_R] + 9 * n1, st[W_R] + 9 * n2
+    R = (w[r2] * w[r1] + w[r2 + 3] * w[r1 + 3] + w[r2 + 6] * w[r1 + 6],
+         w[r2] * w[r1 + 1] + w[r2 + 3] * w[r1 + 4] + w[r2 + 6] * w[r1 + 7],
+         w[r2] * w[r1 + 2] + w[r2 + 3] * w[r1 + 5] + w[r2 + 6] * w[r1 + 8],
+         w[r2 + 1] * w[r1] + w[r2 + 4] * w[r1 + 3] + w[r2 + 7] * w[r1 + 6],
+         w[r2 + 1] * w[r1 + 1] + w[r2 + 4] * w[r1 + 4] + w[r2 + 7] * w[r1 + 7],
+         w[r2 + 1] * w[r1 + 2] + w[r2 + 4] * w[r1 + 5] + w[r2 + 7] * w[r1 + 8],
+         w[r2 + 2] * w[r1] + w[r2 + 5] * w[r1 + 3] + w[r2 + 8] * w[r1 + 6],
+         w[r2 + 2] * w[r1 + 1] + w[r2 + 5] * w[r1 + 4] + w[r2 + 8] * w[r1 + 7],
+         w[r2 + 2] * w[r1 + 2] + w[r2 + 5] * w[r1 + 5] + w[r2 + 8] * w[r1 + 8])
+    d = mul_t(w, r2, (y[n1, 0] - y[n2, 0], y[n1, 1] - y[n2, 1], y[n1, 2] - y[n2, 2]))
+    c1, c2 = at(p, st[P_CG] + 3 * n1), at(p, st[P_CG] + 3 * n2)
+    Rc1 = _apply(R, c1)
+    return R, (d[0] - Rc1[0] + c2[0], d[1] - Rc1[1] + c2[1], d[2] - Rc1[2] + c2[2])
+
+
+@njit(**SMALL)
+def _apply(R, v):
+    return (R[0] * v[0] + R[1] * v[1] + R[2] * v[2], R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
+            R[6] * v[0] + R[7] * v[1] + R[8] * v[2])
+
+
 @njit(**JIT)
 def evaluate(y, p, st, w, out):
-    """Clearance of every pair into ``out (P,)``; needs the rotation matrices of ``w``."""
+    """Clearance of every pair into ``out (P,)``; needs the rotation matrices of ``w``.
+
+    Distances are frame-invariant, so each row is evaluated in the second body's stack
+    coordinates, where that body's points are the constants of the scenario: one transform per
+    point of the first body, with the relative transform formed once per run of rows of the
+    same two bodies.
+    """
     for i in range(out.shape[0]):
         out[i] = math.inf
+    prev1, prev2 = -1, -1
+    R, t = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
     for i in range(st[N_CL_ROW]):
         kind, n1, n2 = st[st[S_CL_KIND] + i], st[st[S_CL_B1] + i], st[st[S_CL_B2] + i]
+        if n1 != prev1 or n2 != prev2:
+            R, t = relative(y, p, st, w, n1, n2)
+            prev1, prev2 = n1, n2
         q = st[P_CL_POINTS] + 12 * i
         r1, r2 = p[st[P_CL_RADII] + 2 * i], p[st[P_CL_RADII] + 2 * i + 1]
+        pt = add(_apply(R, at(p, q)), t)
         if kind == 3:
-            d = segment_segment(position(y, p, st, w, n1, at(p, q))[0], position(y, p, st, w, n1, at(p, q + 3))[0],
-                                position(y, p, st, w, n2, at(p, q + 6))[0], position(y, p, st, w, n2, at(p, q + 9))[0])
-            d -= r1 + r2
+            d = segment_segment(pt, add(_apply(R, at(p, q + 3)), t), at(p, q + 6), at(p, q + 9)) - r1 - r2
+        elif kind == 0:
+            d = norm(sub(pt, at(p, q + 3))) - r1 - r2
+        elif kind == 1:
+            d = point_segment(pt, at(p, q + 3), at(p, q + 6)) - r1 - r2
         else:
-            pt = position(y, p, st, w, n1, at(p, q))[0]
-            a = position(y, p, st, w, n2, at(p, q + 3))[0]
-            if kind == 0:
-                d = norm(sub(pt, a)) - r1 - r2
-            elif kind == 1:
-                d = point_segment(pt, a, position(y, p, st, w, n2, at(p, q + 6))[0]) - r1 - r2
-            else:
-                d = point_tube(pt, a, position(y, p, st, w, n2, at(p, q + 6))[0], r1, p[st[P_CL_SIDE] + i]) - r2
+            d = point_tube(pt, at(p, q + 3), at(p, q + 6), r1, p[st[P_CL_SIDE] + i]) - r2
         pair = st[st[S_CL_PAIR] + i]
         if d < out[pair]:
             out[pair] = d

@@ -22,9 +22,9 @@ from core.fused.layout import (
     P_SP_PRELOAD, P_T_DIR, P_T_F, P_T_ON, P_T_POINT, P_T_TIME, S_PU_A, S_PU_B, S_PU_BYTIME, S_SP_A, S_SP_B,
     S_T_BODY, W_DU, W_F, W_R, W_T, W_WW,
 )
-from core.fused.vec import JIT, add_to, at, cross, dot, interp, mul, mul_t, quat_to_matrix, scale, store, sub
+from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, interp, mul, mul_t, quat_to_matrix, scale, store, sub
 
-@njit(**JIT)
+@njit(**SMALL)
 def kinematics(y, st, w):
     """Rotation matrices and inertial rates of every body into ``w``."""
     for n in range(st[N_BODY]):
@@ -33,7 +33,7 @@ def kinematics(y, st, w):
         store(w, st[W_WW] + 3 * n, mul(w, r, (y[n, 10], y[n, 11], y[n, 12])))
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def gravity(p, st, r):
     """``core.gravity.acceleration`` at one CG position ``r``."""
     code = st[GRAV]
@@ -52,7 +52,7 @@ def gravity(p, st, r):
     return (a[0] * fxy, a[1] * fxy, a[2] * (1.0 - k * (5.0 * zr2 - 3.0)))
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def axial(y, p, st, w, a, b, attach, direction):
     """Extension, its rate, B's push point and the line of action (``core.springs.axial``)."""
     pa, va, _ = point(y, p, st, w, a, attach)
@@ -62,7 +62,7 @@ def axial(y, p, st, w, a, b, attach, direction):
     return dot(d, gap), dot(cross(at(w, st[W_WW] + 3 * a), d), gap) + dot(d, sub(vb, va)), pb, d
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def pair_load(y, st, w, a, b, pt, f):
     """Force ``f`` on body b at ``pt``, minus it on body a at the same point (``core.loads``)."""
     add_to(w, st[W_F] + 3 * b, f)

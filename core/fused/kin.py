@@ -5,10 +5,10 @@ from __future__ import annotations
 from numba import njit
 
 from core.fused.layout import P_CG, W_R, W_WW
-from core.fused.vec import JIT, add, at, cross, mul, sub
+from core.fused.vec import SMALL, add, at, cross, mul, sub
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def position(y, p, st, w, n, p_stack):
     """Position of the point ``p_stack`` (stack axes at t = 0) fixed in body n, and its arm
     from n's CG; needs the rotation matrices of ``w`` (``forces.kinematics``)."""
@@ -16,7 +16,7 @@ def position(y, p, st, w, n, p_stack):
     return (y[n, 0] + arm[0], y[n, 1] + arm[1], y[n, 2] + arm[2]), arm
 
 
-@njit(**JIT)
+@njit(**SMALL)
 def point(y, p, st, w, n, p_stack):
     """Position, velocity and arm of a point fixed in body n, 3-tuples each."""
     pos, arm = position(y, p, st, w, n, p_stack)

@@ -16,6 +16,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from core.clearance import MIN_TIME_TIE
 from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
 from core.fused import distance, forces
 from core.fused.layout import (
@@ -252,9 +253,9 @@ def metrics(t, y, p, st, w, a, cl, tally):
         forces.kinematics(y, st, w)
         distance.evaluate(y, p, st, w, cl)
         for q in range(st[N_PAIR]):
-            if cl[q] < cl_min[q]:
-                cl_min[q] = cl[q]
+            if cl[q] < cl_min[q] - MIN_TIME_TIE:
                 cl_time[q] = t
+            cl_min[q] = min(cl_min[q], cl[q])
 
 
 @njit(**JIT)

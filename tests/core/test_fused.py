@@ -175,3 +175,17 @@ def test_cache_is_dropped_when_any_kernel_source_changes(tmp_path):
     (tmp_path / "forces.py").write_text("x = 3\n")
     _drop_stale_cache(tmp_path)                      # a sibling changed: dropped again
     assert not (cache / "stepper.run-1.py311.nbi").exists()
+
+
+@pytest.mark.parametrize("engine", ["numba", "numpy"])
+def test_minimum_clearance_time_of_a_plateau_is_its_start(engine):
+    """Welded throughout, the ring-to-tube clearance is constant up to rounding: its time is 0
+    (``core.clearance.MIN_TIME_TIE``), not the step where rounding happens to be lowest."""
+    doc = two_bodies([WELD], [thruster("t", [1.5, 0.3, 0.2], [0.3, 1.0, 0.2], 500.0)], t_end=0.3)
+    doc["bodies"][0]["geometry"] = [{"name": "tube", "type": "tube", "a": [-1, 0, 0], "b": [0, 0, 0], "radius": 0.9}]
+    doc["bodies"][1]["geometry"] = [{"name": "ring", "type": "ring", "center": [-0.5, 0, 0], "axis": [1, 0, 0],
+                                     "radius": 0.5, "count": 8}]
+    doc["clearance"] = [{"name": "ring_tube", "between": ["b.ring", "a.tube"]}]
+    res = simulate(*compile_scenario(validate(doc), None, 2), engine=engine)
+    np.testing.assert_allclose(res.clearance_min, 0.4, atol=1e-9)
+    assert res.clearance_min_time.tolist() == [[0.0], [0.0]]
