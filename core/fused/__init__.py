@@ -40,6 +40,7 @@ def _drop_stale_cache(here: Path = Path(__file__).parent) -> None:
 _drop_stale_cache()
 
 from core.fused import layout, stepper  # noqa: E402  (after the cache check)
+from core.fused.indexing import compiled  # noqa: E402
 from core.fused.layout import unsupported  # noqa: E402
 from core.model import Model, Params  # noqa: E402
 
@@ -60,5 +61,6 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     status = np.zeros(params.batch, np.int64)
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
     p, st = layout.build(model, params)
-    stepper.run(np.ascontiguousarray(idx, np.int64), p, st, o)
+    args = (np.ascontiguousarray(idx, np.int64), p, st, o)
+    compiled(stepper.run, *args)(*args)
     return np.flatnonzero(status[idx] == stepper.DEFER)

@@ -19,7 +19,7 @@ from core.cfe import EPS, REDUNDANT
 from core.fused.kin import point
 from core.fused.layout import (
     A_JANGLE, A_JD, A_JF, A_JM, A_JTRAVEL, M_ENGAGED, N_BODY, N_JOINT, P_ETA, P_INV_INERTIA, P_J_FRAME, P_J_LOC,
-    P_MASS, S_J_A, S_J_B, S_J_BLOCKED, S_J_ROT, W_A, W_AXES, W_BODY, W_C, W_CH, W_CHINV, W_DU, W_DX, W_EA, W_EB,
+    P_MASS, S_J_A, S_J_B, S_J_BLOCKED, S_J_ROT, W_A, W_AXES, W_BODY, W_C, W_CH, W_CHD, W_CHINV, W_DU, W_DX, W_EA, W_EB,
     W_INV_I, W_INV_M, W_J, W_JM, W_JOINT, W_KIND, W_R, W_RES, W_RHS, W_S, W_WW, W_X,
 )
 from core.fused.vec import JIT, SMALL, add, at, cross, dot, mul, norm, scale, store, sub
@@ -91,8 +91,10 @@ def assemble(y, p, st, w, mode, aux):
 
 
 @njit(**SMALL)
-def _cholesky(w, A, C, K, m, eps):
-    """Lower factor at ``C`` of ``A[:m, :m] + eps I`` (row stride K); False unless positive definite."""
+def _cholesky(w, A, C, D, K, m, eps):
+    """Lower factor at ``C`` of ``A[:m, :m] + eps I`` (row stride K) and the reciprocals of its
+    diagonal at ``D`` (the solves then multiply: a division's latency is several multiplies');
+    False unless positive definite."""
     for i in range(m):
         for k in range(i + 1):
             s = w[A + K * i + k] + (eps if i == k else 0.0)
@@ -101,40 +103,38 @@ def _cholesky(w, A, C, K, m, eps):
             if i == k:
                 if not s > 0.0:
                     return False
-                w[C + K * i + i] = math.sqrt(s)
+                w[D + i] = 1.0 / math.sqrt(s)
             else:
-                w[C + K * i + k] = s / w[C + K * k + k]
+                w[C + K * i + k] = s * w[D + k]
     return True
 
 
 @njit(**SMALL)
-def _solve(w, C, K, m, rhs, out):
+def _solve(w, C, D, K, m, rhs, out):
     """``out = (C C^T)^-1 rhs`` for the factor at C; ``rhs`` and ``out`` are addresses."""
     for i in range(m):
         s = w[rhs + i]
         for c in range(i):
             s -= w[C + K * i + c] * w[out + c]
-        w[out + i] = s / w[C + K * i + i]
+        w[out + i] = s * w[D + i]
     for i in range(m - 1, -1, -1):
         s = w[out + i]
         for c in range(i + 1, m):
             s -= w[C + K * c + i] * w[out + c]
-        w[out + i] = s / w[C + K * i + i]
+        w[out + i] = s * w[D + i]
 
 
 @njit(**SMALL)
-def _inverse_diagonal_max(w, C, Ci, K, m):
+def _inverse_diagonal_max(w, C, D, Ci, K, m):
     """max_k of ``((C C^T)^-1)_kk`` from the inverse factor, written at Ci."""
     worst = 0.0
     for k in range(m):
-        for i in range(k):
-            w[Ci + K * i + k] = 0.0
-        w[Ci + K * k + k] = 1.0 / w[C + K * k + k]
+        w[Ci + K * k + k] = w[D + k]
         for i in range(k + 1, m):
             s = 0.0
             for c in range(k, i):
                 s -= w[C + K * i + c] * w[Ci + K * c + k]
-            w[Ci + K * i + k] = s / w[C + K * i + i]
+            w[Ci + K * i + k] = s * w[D + i]
     for k in range(m):
         s = 0.0
         for i in range(k, m):
@@ -143,50 +143,60 @@ def _inverse_diagonal_max(w, C, Ci, K, m):
     return worst
 
 
-@njit(**JIT)
-def _dot6(w, i, j):
-    return (w[i] * w[j] + w[i + 1] * w[j + 1] + w[i + 2] * w[j + 2]
-            + w[i + 3] * w[j + 3] + w[i + 4] * w[j + 4] + w[i + 5] * w[j + 5])
+@njit(**SMALL)
+def _part(w, i, j, lin):
+    """Dot of the 6-number halves of two rows at i and j; the angular half only unless ``lin``
+    (a rotation row's linear half is zero)."""
+    s = w[i + 3] * w[j + 3] + w[i + 4] * w[j + 4] + w[i + 5] * w[j + 5]
+    if lin:
+        s += w[i] * w[j] + w[i + 1] * w[j + 1] + w[i + 2] * w[j + 2]
+    return s
+
+
+@njit(**SMALL)
+def _entry(w, J, JM, body, KIND, q, r):
+    """Unscaled Schur entry ``(J M^-1 J^T)_qr``: the halves of rows q and r on a common body."""
+    q0, q1, r0, r1 = w[body + 2 * q], w[body + 2 * q + 1], w[body + 2 * r], w[body + 2 * r + 1]
+    lin = w[KIND + q] == 0.0 and w[KIND + r] == 0.0
+    s = 0.0
+    if q0 == r0:
+        s += _part(w, JM + 12 * q, J + 12 * r, lin)
+    if q0 == r1:
+        s += _part(w, JM + 12 * q, J + 12 * r + 6, lin)
+    if q1 == r0:
+        s += _part(w, JM + 12 * q + 6, J + 12 * r, lin)
+    if q1 == r1:
+        s += _part(w, JM + 12 * q + 6, J + 12 * r + 6, lin)
+    return s
 
 
 @njit(**JIT)
 def _schur(p, st, w, m, K):
-    """Scaled Schur matrix at ``W_A`` and right-hand side at ``W_RHS`` of the m active rows.
+    """Jacobi-scaled Schur matrix at ``W_A`` and right-hand side at ``W_RHS`` of the m active
+    rows, the scales at ``W_S``.
 
     Needs the inverse masses and inertias of ``W_INV_M`` and ``W_INV_I``.
     """
-    A, J, JM, body, S, RHS = st[W_A], st[W_J], st[W_JM], st[W_BODY], st[W_S], st[W_RHS]
+    A, J, JM, body, S, RHS, KIND = st[W_A], st[W_J], st[W_JM], st[W_BODY], st[W_S], st[W_RHS], st[W_KIND]
+    INV_M, INV_I, DU = st[W_INV_M], st[W_INV_I], st[W_DU]
     for q in range(m):
+        lin = w[KIND + q] == 0.0
         for i in range(2):
             n = int(w[body + 2 * q + i])
             r, o = J + 12 * q + 6 * i, JM + 12 * q + 6 * i
-            inv_m = w[st[W_INV_M] + n]
+            inv_m = w[INV_M + n] if lin else 0.0
             w[o], w[o + 1], w[o + 2] = w[r] * inv_m, w[r + 1] * inv_m, w[r + 2] * inv_m
-            store(w, o + 3, mul(w, st[W_INV_I] + 9 * n, at(w, r + 3)))
-    for q in range(m):
-        q0, q1 = w[body + 2 * q], w[body + 2 * q + 1]
-        a0, a1 = int(q0), int(q1)
-        w[RHS + q] = (w[st[W_C] + q] - _dot6(w, J + 12 * q, st[W_DU] + 6 * a0)
-                      - _dot6(w, J + 12 * q + 6, st[W_DU] + 6 * a1))
-        for r in range(q + 1):
-            r0, r1 = w[body + 2 * r], w[body + 2 * r + 1]
-            s = 0.0
-            if q0 == r0:
-                s += _dot6(w, JM + 12 * q, J + 12 * r)
-            if q0 == r1:
-                s += _dot6(w, JM + 12 * q, J + 12 * r + 6)
-            if q1 == r0:
-                s += _dot6(w, JM + 12 * q + 6, J + 12 * r)
-            if q1 == r1:
-                s += _dot6(w, JM + 12 * q + 6, J + 12 * r + 6)
-            w[A + K * q + r] = w[A + K * r + q] = s
-    for q in range(m):
-        w[S + q] = 1.0 / math.sqrt(w[A + K * q + q])
+            store(w, o + 3, mul(w, INV_I + 9 * n, at(w, r + 3)))
+        a0, a1 = int(w[body + 2 * q]), int(w[body + 2 * q + 1])
+        w[RHS + q] = w[st[W_C] + q] - _part(w, J + 12 * q, DU + 6 * a0, lin) - _part(w, J + 12 * q + 6, DU + 6 * a1, lin)
+        sq = 1.0 / math.sqrt(_entry(w, J, JM, body, KIND, q, q))
+        w[S + q] = sq
+        w[RHS + q] *= sq
     for q in range(m):
         sq = w[S + q]
-        w[RHS + q] *= sq
-        for r in range(m):
-            w[A + K * q + r] *= sq * w[S + r]
+        w[A + K * q + q] = _entry(w, J, JM, body, KIND, q, q) * sq * sq
+        for r in range(q):
+            w[A + K * q + r] = w[A + K * r + q] = _entry(w, J, JM, body, KIND, q, r) * sq * w[S + r]
 
 
 @njit(**SMALL)
@@ -225,20 +235,20 @@ def apply(y, p, st, w, mode, aux):
             col = mul(w, r, mul(p, ii, (w[r + 3 * k], w[r + 3 * k + 1], w[r + 3 * k + 2])))
             w[out + k], w[out + 3 + k], w[out + 6 + k] = col[0], col[1], col[2]
     _schur(p, st, w, m, K)
-    A, C = st[W_A], st[W_CH]
-    if not _cholesky(w, A, C, K, m, EPS):
+    A, C, D = st[W_A], st[W_CH], st[W_CHD]
+    if not _cholesky(w, A, C, D, K, m, EPS):
         return False
-    if not _inverse_diagonal_max(w, C, st[W_CHINV], K, m) <= REDUNDANT:
+    if not _inverse_diagonal_max(w, C, D, st[W_CHINV], K, m) <= REDUNDANT:
         return False
     x, res, dx = st[W_X], st[W_RES], st[W_DX]
-    _solve(w, C, K, m, st[W_RHS], x)
+    _solve(w, C, D, K, m, st[W_RHS], x)
     # one refinement step against the unregularised scaled matrix, as core.cfe does
     for q in range(m):
         s = w[st[W_RHS] + q]
         for r in range(m):
             s -= w[A + K * q + r] * w[x + r]
         w[res + q] = s
-    _solve(w, C, K, m, res, dx)
+    _solve(w, C, D, K, m, res, dx)
     for q in range(m):
         lam = (w[x + q] + w[dx + q]) * w[st[W_S] + q]
         w[x + q] = lam

@@ -36,9 +36,9 @@ N_BODY, N_SPRING, N_PUSHER, N_JOINT, N_THRUSTER, K_PUSHER, K_THRUSTER, N_PAIR, G
  S_T_BODY, S_T_AFTER, S_CL_KIND, S_CL_PAIR, S_CL_B1, S_CL_B2, N_CL_ROW) = range(54, 72)
 # work w, mode m, aux a
 (W_R, W_WW, W_F, W_T, W_DU, W_INV_I, W_EA, W_EB, W_J, W_JM, W_C, W_AXES, W_A, W_CH, W_CHINV,
- W_RHS, W_X, W_RES, W_DX, W_S, W_BODY, W_KIND, W_JOINT, W_INV_M) = range(72, 96)
-M_ENGAGED, M_SP_CONTACT, M_PU_CONTACT, M_T_START, M_T_ON, N_M = range(96, 102)
-A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE, A_SP_S, A_SP_LAW, A_PU_S, N_A, N_W, N_ST = range(102, 113)
+ W_RHS, W_X, W_RES, W_DX, W_S, W_BODY, W_KIND, W_JOINT, W_INV_M, W_CHD) = range(72, 97)
+M_ENGAGED, M_SP_CONTACT, M_PU_CONTACT, M_T_START, M_T_ON, N_M = range(97, 103)
+A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE, A_SP_S, A_SP_LAW, A_PU_S, N_A, N_W, N_ST = range(103, 114)
 # settings in the P_CONST block
 C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL = range(5)
 KINDS = ("ps", "pc", "pt", "cc")
@@ -138,7 +138,7 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
     for key, size in ((W_R, 9 * N), (W_WW, 3 * N), (W_F, 3 * N), (W_T, 3 * N), (W_DU, 6 * N), (W_INV_I, 9 * N),
                       (W_EA, 9), (W_EB, 9), (W_J, 12 * Kr), (W_JM, 12 * Kr), (W_C, Kr), (W_AXES, 3 * Kr),
                       (W_A, Kr * Kr), (W_CH, Kr * Kr), (W_CHINV, Kr * Kr), (W_RHS, Kr), (W_X, Kr), (W_RES, Kr),
-                      (W_DX, Kr), (W_S, Kr), (W_BODY, 2 * Kr), (W_KIND, Kr), (W_JOINT, Kr), (W_INV_M, N)):
+                      (W_DX, Kr), (W_S, Kr), (W_BODY, 2 * Kr), (W_KIND, Kr), (W_JOINT, Kr), (W_INV_M, N), (W_CHD, Kr)):
         st[key], addr = addr, addr + size
     st[N_W] = addr
     addr = 0

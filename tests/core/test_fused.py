@@ -177,6 +177,32 @@ def test_cache_is_dropped_when_any_kernel_source_changes(tmp_path):
     assert not (cache / "stepper.run-1.py311.nbi").exists()
 
 
+def test_plain_indices_hold_only_while_compiling_inside_the_block():
+    """A view one element into a buffer: its index -1 is the element before it when the wrap is
+    off (the buffer's first), its last element when numba wraps. Only functions compiled inside
+    ``plain_indices`` read the former; the hook is back after the block, even after an error."""
+    from numba import njit
+    from core.fused.indexing import compiled, plain_indices
+
+    def minus_one(a):
+        return a[np.int64(-1) * a.shape[0] // a.shape[0]]   # -1, not a literal numba could fold
+
+    view = np.arange(10.0)[1:]
+    inside, outside = njit(minus_one), njit(minus_one)
+    with plain_indices() as hooked:
+        inside.compile("float64(float64[::1])")
+    outside.compile("float64(float64[::1])")
+    assert hooked
+    assert (inside(view), outside(view)) == (0.0, 9.0)
+    with pytest.raises(RuntimeError), plain_indices():
+        raise RuntimeError
+    late = njit(minus_one)
+    assert late(view) == 9.0
+    entry = njit(minus_one)
+    assert compiled(entry, view)(view) == 0.0 and len(entry.overloads) == 1
+    assert compiled(entry, view) is entry and len(entry.overloads) == 1   # compiled once
+
+
 @pytest.mark.parametrize("engine", ["numba", "numpy"])
 def test_minimum_clearance_time_of_a_plateau_is_its_start(engine):
     """Welded throughout, the ring-to-tube clearance is constant up to rounding: its time is 0
