@@ -50,10 +50,9 @@ def segment_segment(p1, q1, p2, q2):
 
 
 @njit(**SMALL)
-def point_tube(p, a, b, radius, side):
-    ab = sub(b, a)
-    length = norm(ab)
-    u = scale(1.0 / length, ab)
+def point_tube(p, a, b, u, radius, side):
+    """The tube from a to b with the unit axis u."""
+    length = dot(sub(b, a), u)
     xi = dot(sub(p, a), u)
     rho = norm(sub(sub(p, a), scale(xi, u)))
     if 0.0 <= xi <= length:
@@ -114,7 +113,7 @@ def evaluate(y, p, st, w, out):
         elif kind == 1:
             d = point_segment(pt, at(p, q + 3), at(p, q + 6)) - r1 - r2
         else:
-            d = point_tube(pt, at(p, q + 3), at(p, q + 6), r1, p[st[P_CL_SIDE] + i]) - r2
+            d = point_tube(pt, at(p, q + 3), at(p, q + 6), at(p, q + 9), r1, p[st[P_CL_SIDE] + i]) - r2
         pair = st[st[S_CL_PAIR] + i]
         if d < out[pair]:
             out[pair] = d

@@ -106,6 +106,9 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
         b1 += list(cm.bodies[name][:, 0])
         b2 += list(cm.bodies[name][:, 1])
         p4 = np.stack([params[f"cl_{name}_{n}"] for n in _POINTS[name]], axis=2)
+        if name == "pt":        # the tube's unit axis, in the free fourth slot: no root per point and step
+            ab = p4[:, :, 2] - p4[:, :, 1]
+            p4 = np.concatenate((p4, (ab / np.linalg.norm(ab, axis=-1, keepdims=True))[:, :, None]), axis=2)
         pts.append(np.concatenate((p4, np.zeros((B, R, 4 - p4.shape[2], 3))), axis=2))
         radii.append(np.stack([params[f"cl_{name}_{n}"] for n in _RADII[name]], axis=2))
         side.append(params[f"cl_{name}_side"] if name == "pt" else np.ones((B, R)))
