@@ -50,6 +50,11 @@ __all__ = ["RUNNING", "integrate", "unsupported"]
 RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift")
 
 
+# samples per parameter block: the block of 1e5 samples was 290 MB, built in 2 s (4 % of the run,
+# mostly first-touch page faults); 4096 rows (12 MB for the benchmark scenario) are reused warm
+CHUNK = 4096
+
+
 def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
     """Run samples ``idx (M,)`` of the batch in the arrays of ``out``, in place.
 
@@ -58,9 +63,12 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     ``cl_min``/``cl_time (B, P)``, ``f_max``/``m_max``/``drift (B, L)``), initialised as that
     path initialises them. Returns the positions in ``idx`` that must be rerun by the numpy path.
     """
+    idx = np.ascontiguousarray(idx, np.int64)
     status = np.zeros(params.batch, np.int64)
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
-    p, st = layout.build(model, params)
-    args = (np.ascontiguousarray(idx, np.int64), p, st, o)
-    compiled(stepper.run, *args)(*args)
+    for lo in range(0, len(idx), CHUNK):
+        rows = idx[lo:lo + CHUNK]
+        p, st = layout.build(model, params.take(rows))
+        args = (rows, p, st, o)
+        compiled(stepper.run, *args)(*args)
     return np.flatnonzero(status[idx] == stepper.DEFER)
