@@ -404,7 +404,8 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
 
 @njit(**ALLOCATING)
 def run(idx, P, st, out):
-    """Every sample of ``idx`` (rows of ``P``); ``out.status`` gets DONE or DEFER per sample."""
+    """Sample ``idx[i]`` of ``out`` from parameter row ``P[i]``, for every i; ``out.status`` gets
+    DONE or DEFER per sample."""
     N, n = st[N_BODY], st[N_EVENT]
     w, m = np.zeros(st[N_W]), np.zeros(st[N_M])
     A, E = np.zeros((3, st[N_A])), np.zeros((3, n))
@@ -413,4 +414,4 @@ def run(idx, P, st, out):
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
     for i in range(idx.shape[0]):
         b = idx[i]
-        out.status[b] = one(b, P[b], st, out, w, m, A, E, Y, fired, sign0, live, cl)
+        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl)

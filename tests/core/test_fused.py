@@ -147,6 +147,17 @@ def test_history_samples_run_on_the_reference_path():
     assert set(np.concatenate(fast.history.sample).tolist()) == {1, 4}
 
 
+def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
+    """Parameter rows are built chunk by chunk for the samples the kernel runs (here every
+    other one, in chunks of 2): each sample gets its own row, whatever its chunk."""
+    import core.fused
+    sc = load(examples.path("stage_skirt.yaml"))
+    model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(7)), 7)
+    ref = simulate(model, params, engine="numpy")
+    monkeypatch.setattr(core.fused, "CHUNK", 2)
+    assert_same(simulate(model, params, history_samples=[1, 4], engine="numba"), ref)
+
+
 def test_unsupported_models_name_the_reason():
     bushing = {"name": "bu", "type": "bushing", "bodies": ["a", "b"], "location": [0, 0, 0],
                "stiffness": [1e6] * 6, "damping": [1e3] * 6, "release": {"at": 0.01}}
