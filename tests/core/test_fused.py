@@ -148,13 +148,22 @@ def test_history_samples_run_on_the_reference_path():
 
 
 def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
-    """Parameter rows are built chunk by chunk for the samples the kernel runs (here every
-    other one, in chunks of 2): each sample gets its own row, whatever its chunk."""
+    """Parameter rows are built chunk by chunk for the samples the kernel runs (here four of
+    seven, in chunks of 2): each sample gets its own row, whatever its chunk, and none is handed
+    back (a wrong row is garbage, which the hand-back would otherwise hide)."""
     import core.fused
+    from core.simulate import _Run
     sc = load(examples.path("stage_skirt.yaml"))
     model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(7)), 7)
     ref = simulate(model, params, engine="numpy")
     monkeypatch.setattr(core.fused, "CHUNK", 2)
+    rows = np.array([0, 2, 3, 6])
+    run = _Run(model, params, np.zeros(0, int))
+    deferred = core.fused.integrate(model, params, rows, {name: getattr(run, name) for name in core.fused.RUNNING})
+    assert deferred.tolist() == []
+    np.testing.assert_array_equal(run.steps[rows], ref.steps[rows])
+    np.testing.assert_allclose(run.y[rows], ref.y_end[rows], rtol=1e-9, atol=1e-9)
+    assert (run.steps[[1, 4, 5]] == 0).all()          # samples not asked for are untouched
     assert_same(simulate(model, params, history_samples=[1, 4], engine="numba"), ref)
 
 
