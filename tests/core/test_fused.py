@@ -25,8 +25,24 @@ FIELDS = ("y_end", "t_end", "clearance_min", "clearance_min_time", "joint_force_
           "relative_angle_end")
 
 
-def both(model, params, history=()):
-    return (simulate(model, params, history, engine="numba"), simulate(model, params, history, engine="numpy"))
+def both(model, params, history=(), handed_back=()):
+    """Both engines' results; the kernel must hand back exactly the samples ``handed_back`` (a
+    kernel error that turns a sample non-finite would otherwise pass, rerun by the reference)."""
+    import core.fused
+    real, seen = core.fused.integrate, []
+
+    def spy(model, params, idx, out):
+        deferred = real(model, params, idx, out)
+        seen.extend(idx[deferred].tolist())
+        return deferred
+
+    core.fused.integrate = spy
+    try:
+        fast = simulate(model, params, history, engine="numba")
+    finally:
+        core.fused.integrate = real
+    assert sorted(seen) == sorted(handed_back)
+    return fast, simulate(model, params, history, engine="numpy")
 
 
 def assert_same(fast, ref):
@@ -125,11 +141,11 @@ def test_samples_handed_back_keep_the_reference_semantics():
     """Redundant welds (the pseudo-inverse split and its warning) and a non-finite sample (failed
     with its message) are rerun by the numpy path; their neighbours stay on the kernel."""
     th = [thruster("t", [1.5, 0.3, 0.2], [0.3, 1.0, 0.2], 500.0)]
-    fast, ref = both(*two([WELD, dict(WELD, name="j2")], th, t_end=0.1))
+    fast, ref = both(*two([WELD, dict(WELD, name="j2")], th, t_end=0.1), handed_back=[0, 1, 2])
     assert_same(fast, ref)
     assert all("redundant" in w[0] for w in fast.warnings)
     sc = validate(two_bodies([dict(WELD, release={"at": 0.01})], [], t_end=0.05))
-    fast, ref = both(*compile_scenario(sc, {"bodies.b.mass": np.array([400.0, np.nan, 410.0])}, 3))
+    fast, ref = both(*compile_scenario(sc, {"bodies.b.mass": np.array([400.0, np.nan, 410.0])}, 3), handed_back=[1])
     assert_same(fast, ref)
     assert fast.status.tolist() == [0, 1, 0] and "non-finite" in fast.error[1]
 
