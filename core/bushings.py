@@ -49,5 +49,6 @@ def loads(kin: Kinematics, model: Model, params: dict, engaged: np.ndarray) -> B
     f_W = np.einsum("buij,buj->bui", R_A, f_A)
     m_W = np.einsum("buij,buj->bui", R_A, m_A)
     F, T = pair_loads(kin, a, b, pb.p_W, f_W, m_W)
+    # the deflection of a released or disabled bushing is the bodies' separation, not a drift
     return BushingLoads(F, T, np.linalg.norm(f_A, axis=-1), np.linalg.norm(m_A, axis=-1),
-                        pa.p_W, pb.p_W, np.linalg.norm(gap_A, axis=-1))
+                        pa.p_W, pb.p_W, np.linalg.norm(gap_A, axis=-1) * on[..., 0])

@@ -221,3 +221,52 @@ def test_redundant_welds_share_the_load_and_warn():
     np.testing.assert_allclose(two.joint_force_max[0], [one.joint_force_max[0, 0] / 2] * 2, rtol=1e-6)
     assert two.warnings[0] and "redundant" in two.warnings[0][0]
     assert not one.warnings[0]
+
+
+def bushing(release: dict | None = None, k: float = 1.0e5, name: str = "bu") -> dict:
+    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0],
+            "stiffness": [k, k, k, 2e5, 2e5, 2e5], "damping": [0.0] * 6}
+    return item if release is None else dict(item, release=release)
+
+
+def on_axis(forces, t_end):
+    """Two bodies with their CGs on x either side of the bushing point, pushed along x at b's CG:
+    no torque anywhere, the relative motion is one undamped oscillator."""
+    doc = two_bodies([], [*forces, thruster("t", [1.0, 0.0, 0.0], [1, 0, 0], 200.0)], t_end=t_end)
+    doc["bodies"][0]["cg"], doc["bodies"][1]["cg"] = [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]
+    return doc
+
+
+def test_bushing_under_a_step_load_is_an_oscillator():
+    """A step force F on b: the deflection is x = A (1 - cos w t) with w^2 = k / mu and
+    A = F mu / (m_b k), so over half a period the largest deflection is 2A and the largest
+    bushing force 2 F mu / m_b. Sampled at the 1 ms steps, a peak is missed by at most
+    (w dt)^2 / 8 relative (4e-5 here); momentum grows as F t."""
+    m_a, m_b, F, k = 1000.0, 400.0, 200.0, 1.0e5
+    mu = m_a * m_b / (m_a + m_b)
+    res, _, _ = run(on_axis([bushing()], t_end=0.3), history=())
+    A = F * mu / (m_b * k)
+    assert res.joint_names == ("bu",)
+    assert res.joint_drift_max[0, 0] == pytest.approx(2 * A, rel=1e-4)
+    assert res.joint_force_max[0, 0] == pytest.approx(2 * F * mu / m_b, rel=1e-4)
+    assert res.joint_moment_max[0, 0] == pytest.approx(0.0, abs=1e-9)
+    assert (np.array([m_a, m_b]) * res.y_end[0, :, 3]).sum() == pytest.approx(F * 0.3, rel=1e-9)
+
+
+def test_released_bushing_stops_counting_whatever_the_batch():
+    """Released at 0.05 s and at 0.25 s in one batch: each sample's deflection maximum is its
+    own, A (1 - cos w t_r) for the early release (the deflection still grows when it lets go),
+    not the separation that follows while the other sample is still held."""
+    m_a, m_b, F, k = 1000.0, 400.0, 200.0, 1.0e5
+    mu = m_a * m_b / (m_a + m_b)
+    w, A = np.sqrt(k / mu), F * mu / (m_b * k)
+    doc = on_axis([bushing({"at": 0.05})], t_end=0.3)
+    over = {"forces.bu.release.at": np.array([0.05, 0.25])}
+    batch, _, _ = run(doc, over, batch=2, history=())
+    assert batch.joint_release_time[:, 0].tolist() == [0.05, 0.25]
+    assert batch.joint_drift_max[0, 0] == pytest.approx(A * (1 - np.cos(w * 0.05)), rel=1e-7)
+    assert batch.joint_drift_max[1, 0] == pytest.approx(2 * A, rel=1e-4)
+    for i in range(2):
+        one, _, _ = run(doc, {"forces.bu.release.at": over["forces.bu.release.at"][i:i + 1]}, history=())
+        np.testing.assert_allclose(batch.joint_drift_max[i], one.joint_drift_max[0], rtol=1e-12)
+        np.testing.assert_allclose(batch.y_end[i], one.y_end[0], rtol=1e-12, atol=1e-12)
