@@ -2,8 +2,8 @@
 
 The numpy path of ``core.simulate`` is the reference: this package runs the same model, the same
 step rule, events and metrics one sample at a time in compiled code, and the tests hold the two
-to the same results. Models with aerodynamic tables or bushings run on the numpy path
-(``unsupported`` says why), and so do single samples the kernel hands back (non-finite states,
+to the same results. Models with aerodynamic tables run on the numpy path (``unsupported``
+says why), and so do single samples the kernel hands back (non-finite states,
 redundant constraint sets).
 """
 

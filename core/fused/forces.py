@@ -20,9 +20,13 @@ from core.fused.layout import (
     N_THRUSTER, K_PUSHER, K_THRUSTER, P_G_J2, P_G_MU, P_G_RADIUS, P_G_VECTOR, P_INERTIA, P_INV_INERTIA,
     P_MASS, P_PU_ATTACH, P_PU_DIR, P_PU_F, P_PU_ON, P_PU_X, P_SP_ATTACH, P_SP_C, P_SP_DIR, P_SP_K, P_SP_ON,
     P_SP_PRELOAD, P_T_DIR, P_T_F, P_T_ON, P_T_POINT, P_T_TIME, S_PU_A, S_PU_B, S_PU_BYTIME, S_SP_A, S_SP_B,
-    S_T_BODY, W_DU, W_F, W_R, W_T, W_WW,
+    S_T_BODY, W_DU, W_F, W_R, W_T, W_WW, A_BF, A_BM, A_BG, M_BU_ENGAGED, N_BUSHING, P_BU_C, P_BU_K, P_BU_LOC,
+    P_BU_ON, S_BU_A, S_BU_B,
 )
-from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, interp, mul, mul_t, quat_to_matrix, scale, store, sub
+from core.fused.vec import (
+    JIT, SMALL, add_to, at, cross, dot, interp, mul, mul_t, norm, quat_to_matrix, relative_rotation_vector, scale,
+    store, sub,
+)
 
 @njit(**SMALL)
 def kinematics(y, st, w):
@@ -71,6 +75,36 @@ def pair_load(y, st, w, a, b, pt, f):
     add_to(w, st[W_T] + 3 * a, cross((pt[0] - y[a, 0], pt[1] - y[a, 1], pt[2] - y[a, 2]), f), -1.0)
 
 
+@njit(**SMALL)
+def bushing(y, p, st, w, m, aux, u):
+    """Bushing u's loads while engaged and enabled, and its aux (``core.bushings.loads``): the
+    deflection and its rate in A's axes, the relative rotation vector."""
+    fa, ma, ga = st[A_BF] + u, st[A_BM] + u, st[A_BG] + u
+    aux[fa], aux[ma], aux[ga] = 0.0, 0.0, 0.0
+    if m[st[M_BU_ENGAGED] + u] == 0.0 or p[st[P_BU_ON] + u] == 0.0:
+        return
+    a, b = st[st[S_BU_A] + u], st[st[S_BU_B] + u]
+    loc = at(p, st[P_BU_LOC] + 3 * u)
+    pa, va, _ = point(y, p, st, w, a, loc)
+    pb, vb, _ = point(y, p, st, w, b, loc)
+    ra, wA = st[W_R] + 9 * a, at(w, st[W_WW] + 3 * a)
+    d = sub(pb, pa)
+    gap = mul_t(w, ra, d)
+    gapdot = mul_t(w, ra, sub(sub(vb, va), cross(wA, d)))
+    theta = relative_rotation_vector(y, a, b)
+    w_rel = mul_t(w, ra, sub(at(w, st[W_WW] + 3 * b), wA))
+    k, c = st[P_BU_K] + 6 * u, st[P_BU_C] + 6 * u
+    f_A = (-(p[k] * gap[0] + p[c] * gapdot[0]), -(p[k + 1] * gap[1] + p[c + 1] * gapdot[1]),
+           -(p[k + 2] * gap[2] + p[c + 2] * gapdot[2]))
+    m_A = (-(p[k + 3] * theta[0] + p[c + 3] * w_rel[0]), -(p[k + 4] * theta[1] + p[c + 4] * w_rel[1]),
+           -(p[k + 5] * theta[2] + p[c + 5] * w_rel[2]))
+    pair_load(y, st, w, a, b, pb, mul(w, ra, f_A))
+    m_W = mul(w, ra, m_A)
+    add_to(w, st[W_T] + 3 * b, m_W)
+    add_to(w, st[W_T] + 3 * a, m_W, -1.0)
+    aux[fa], aux[ma], aux[ga] = norm(f_A), norm(m_A), norm(gap)
+
+
 @njit(**JIT)
 def applied(t, y, p, st, w, m, aux):
     """Gravity and the force elements into the body forces and torques ``w[W_F]``, ``w[W_T]``."""
@@ -93,6 +127,8 @@ def applied(t, y, p, st, w, m, aux):
             x = t if st[st[S_PU_BYTIME] + e] else s
             f = interp(x, p, st[P_PU_X] + K * e, st[P_PU_F] + K * e, K)
             pair_load(y, st, w, a, b, pt, scale(max(f, 0.0), d))
+    for u in range(st[N_BUSHING]):
+        bushing(y, p, st, w, m, aux, u)
     KT = st[K_THRUSTER]
     for e in range(st[N_THRUSTER]):
         if m[st[M_T_ON] + e] != 0.0 and p[st[P_T_ON] + e] != 0.0:

@@ -38,7 +38,10 @@ N_BODY, N_SPRING, N_PUSHER, N_JOINT, N_THRUSTER, K_PUSHER, K_THRUSTER, N_PAIR, G
 (W_R, W_WW, W_F, W_T, W_DU, W_INV_I, W_EA, W_EB, W_J, W_JM, W_C, W_AXES, W_A, W_CH, W_CHINV,
  W_RHS, W_X, W_RES, W_DX, W_S, W_BODY, W_KIND, W_JOINT, W_INV_M, W_CHD) = range(72, 97)
 M_ENGAGED, M_SP_CONTACT, M_PU_CONTACT, M_T_START, M_T_ON, N_M = range(97, 103)
-A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE, A_SP_S, A_SP_LAW, A_PU_S, N_A, N_W, N_ST = range(103, 114)
+A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE, A_SP_S, A_SP_LAW, A_PU_S, N_A, N_W = range(103, 113)
+# bushings: count, per-sample fields, topology, mode, aux; then the header's size
+(N_BUSHING, P_BU_LOC, P_BU_K, P_BU_C, P_BU_ON, P_BU_RELEASE, P_BU_FLIM, P_BU_MLIM, S_BU_A, S_BU_B,
+ M_BU_ENGAGED, A_BF, A_BM, A_BG, N_ST) = range(113, 128)
 # settings in the P_CONST block
 C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL = range(5)
 KINDS = ("ps", "pc", "pt", "cc")
@@ -51,8 +54,6 @@ def unsupported(model: Model) -> str | None:
     """Why the kernel cannot run ``model`` (None when it can)."""
     if model.aero is not None:
         return "aerodynamic loads"
-    if len(model.bushing_names):
-        return "bushings"
     return None
 
 
@@ -89,7 +90,10 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                       (P_J_TLIM, "joint_travel_limit"), (P_J_ALIM, "joint_angle_limit"),
                       (P_T_POINT, "thruster_point"), (P_T_DIR, "thruster_direction"), (P_T_ON, "thruster_enabled"),
                       (P_T_START, "thruster_start_at"), (P_T_DELAY, "thruster_delay"), (P_T_TIME, "thruster_time"),
-                      (P_T_F, "thruster_force"), (P_T_KINK, "thruster_kinks"), (P_T_LAST, "thruster_t_last")):
+                      (P_T_F, "thruster_force"), (P_T_KINK, "thruster_kinks"), (P_T_LAST, "thruster_t_last"),
+                      (P_BU_LOC, "bushing_location"), (P_BU_K, "bushing_stiffness"), (P_BU_C, "bushing_damping"),
+                      (P_BU_ON, "bushing_enabled"), (P_BU_RELEASE, "bushing_release_at"),
+                      (P_BU_FLIM, "bushing_force_limit"), (P_BU_MLIM, "bushing_moment_limit")):
         put(key, params[name])
     # joint frames transposed: row k of each 3x3 block is joint axis k (stack axes)
     put(P_J_FRAME, np.swapaxes(params["joint_frame"], -1, -2))
@@ -131,10 +135,13 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                         (S_J_B, model.joint_body_b), (S_J_BLOCKED, static_row_mask(model)), (S_J_ROT, rot),
                         (S_J_TRAVEL, model.joint_has_travel), (S_J_ANGLE, model.joint_has_angle),
                         (S_T_BODY, model.thruster_body), (S_T_AFTER, model.thruster_after_joint),
-                        (S_CL_KIND, kind), (S_CL_PAIR, pair), (S_CL_B1, b1), (S_CL_B2, b2)):
+                        (S_CL_KIND, kind), (S_CL_PAIR, pair), (S_CL_B1, b1), (S_CL_B2, b2),
+                        (S_BU_A, model.bushing_body_a), (S_BU_B, model.bushing_body_b)):
         topo(key, values)
+    U = len(model.bushing_names)
     st.update({N_BODY: N, N_SPRING: Ns, N_PUSHER: Np, N_JOINT: L, N_THRUSTER: T, K_PUSHER: K, K_THRUSTER: KT,
-               N_PAIR: cm.n_pair, GRAV: GRAVITY[model.gravity], N_EVENT: Ns + Np + Np * K + 4 * L, N_CL_ROW: len(kind)})
+               N_PAIR: cm.n_pair, GRAV: GRAVITY[model.gravity], N_EVENT: Ns + Np + Np * K + 4 * L + 2 * U,
+               N_CL_ROW: len(kind), N_BUSHING: U})
     # scratch, mode and aux addresses
     Kr = 6 * L
     addr = 0
@@ -145,12 +152,13 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
         st[key], addr = addr, addr + size
     st[N_W] = addr
     addr = 0
-    for key, size in ((M_ENGAGED, L), (M_SP_CONTACT, Ns), (M_PU_CONTACT, Np), (M_T_START, T), (M_T_ON, T)):
+    for key, size in ((M_ENGAGED, L), (M_SP_CONTACT, Ns), (M_PU_CONTACT, Np), (M_T_START, T), (M_T_ON, T),
+                      (M_BU_ENGAGED, U)):
         st[key], addr = addr, addr + size
     st[N_M] = addr
     addr = 0
     for key, size in ((A_JF, L), (A_JM, L), (A_JD, L), (A_JTRAVEL, L), (A_JANGLE, L), (A_SP_S, Ns), (A_SP_LAW, Ns),
-                      (A_PU_S, Np)):
+                      (A_PU_S, Np), (A_BF, U), (A_BM, U), (A_BG, U)):
         st[key], addr = addr, addr + size
     st[N_A] = addr
     header = np.zeros(N_ST, np.int64)

@@ -24,7 +24,8 @@ from core.fused.layout import (
     K_PUSHER, K_THRUSTER, M_ENGAGED, M_PU_CONTACT, M_SP_CONTACT, M_T_ON, M_T_START, N_A, N_BODY, N_EVENT, N_JOINT,
     N_M, N_PAIR, N_PUSHER, N_SPRING, N_THRUSTER, N_W, P_CONST, P_J_ALIM, P_J_FLIM, P_J_MLIM, P_J_RELEASE, P_J_TLIM,
     P_PU_KINK, P_PU_ON, P_PU_STROKE, P_PU_TKINK, P_SP_K, P_SP_ON, P_SP_PRELOAD, P_SP_STROKE, P_T_DELAY, P_T_F,
-    P_T_KINK, P_T_LAST, P_T_ON, P_T_START, S_J_ANGLE, S_J_TRAVEL, S_T_AFTER,
+    P_T_KINK, P_T_LAST, P_T_ON, P_T_START, S_J_ANGLE, S_J_TRAVEL, S_T_AFTER, A_BF, A_BG, A_BM, M_BU_ENGAGED,
+    N_BUSHING, P_BU_FLIM, P_BU_MLIM, P_BU_ON, P_BU_RELEASE,
 )
 from core.fused.vec import ALLOCATING, JIT
 
@@ -55,7 +56,7 @@ def _limit(value, limit, engaged):
 
 @njit(**JIT)
 def events(p, st, m, a, ev):
-    """Event columns of one state (``core.events.values``, the same layout without bushings)."""
+    """Event columns of one state (``core.events.values``, the same layout)."""
     Ns, Np, L, K = st[N_SPRING], st[N_PUSHER], st[N_JOINT], st[K_PUSHER]
     for e in range(Ns):
         stroke = p[st[P_SP_STROKE] + e]
@@ -77,6 +78,12 @@ def events(p, st, m, a, ev):
         ev[c + L + j] = _limit(a[st[A_JM] + j], p[st[P_J_MLIM] + j], eng)
         ev[c + 2 * L + j] = _limit(a[st[A_JTRAVEL] + j], p[st[P_J_TLIM] + j], eng and st[st[S_J_TRAVEL] + j] != 0)
         ev[c + 3 * L + j] = _limit(a[st[A_JANGLE] + j], p[st[P_J_ALIM] + j], eng and st[st[S_J_ANGLE] + j] != 0)
+    c += 4 * L
+    U = st[N_BUSHING]
+    for u in range(U):
+        eng = m[st[M_BU_ENGAGED] + u] != 0.0
+        ev[c + u] = _limit(a[st[A_BF] + u], p[st[P_BU_FLIM] + u], eng)
+        ev[c + U + u] = _limit(a[st[A_BM] + u], p[st[P_BU_MLIM] + u], eng)
 
 
 @njit(**JIT)
@@ -138,6 +145,10 @@ def next_scheduled(t, p, st, m, next_hist):
         x = p[st[P_J_RELEASE] + j]
         if m[st[M_ENGAGED] + j] != 0.0 and t + tol < x < best:
             best = x
+    for u in range(st[N_BUSHING]):
+        x = p[st[P_BU_RELEASE] + u]
+        if m[st[M_BU_ENGAGED] + u] != 0.0 and t + tol < x < best:
+            best = x
     KT, K = st[K_THRUSTER], st[K_PUSHER]
     for e in range(st[N_THRUSTER]):
         for k in range(KT):
@@ -160,6 +171,9 @@ def busy(t, p, st, m):
     """Anything acting on the sample: the contact step applies (``core.simulate._step_size``)."""
     for j in range(st[N_JOINT]):
         if m[st[M_ENGAGED] + j] != 0.0:
+            return True
+    for u in range(st[N_BUSHING]):
+        if m[st[M_BU_ENGAGED] + u] != 0.0:
             return True
     for e in range(st[N_SPRING]):
         if m[st[M_SP_CONTACT] + e] != 0.0 and p[st[P_SP_ON] + e] != 0.0:
@@ -187,13 +201,25 @@ def release(t, j, p, st, m, release_times):
 
 
 @njit(**JIT)
+def release_bushing(t, u, st, m, release_times):
+    """Release bushing u at t (its release column follows the joints')."""
+    m[st[M_BU_ENGAGED] + u] = 0.0
+    release_times[st[N_JOINT] + u] = t
+
+
+@njit(**JIT)
 def scheduled_actions(t, p, st, m, release_times):
-    """Releases whose time has come, then ignitions (``core.simulate._scheduled_actions``)."""
+    """Joint and bushing releases whose time has come, then ignitions
+    (``core.simulate._scheduled_actions``)."""
     tol = const(p, st, C_TOL)
     changed = False
     for j in range(st[N_JOINT]):
         if m[st[M_ENGAGED] + j] != 0.0 and p[st[P_J_RELEASE] + j] <= t + tol:
             release(t, j, p, st, m, release_times)
+            changed = True
+    for u in range(st[N_BUSHING]):
+        if m[st[M_BU_ENGAGED] + u] != 0.0 and p[st[P_BU_RELEASE] + u] <= t + tol:
+            release_bushing(t, u, st, m, release_times)
             changed = True
     for e in range(st[N_THRUSTER]):
         if m[st[M_T_ON] + e] == 0.0 and m[st[M_T_START] + e] <= t + tol:
@@ -217,6 +243,11 @@ def apply(t, fired, p, st, m, release_times):
         hit = fired[c + j] or fired[c + L + j] or fired[c + 2 * L + j] or fired[c + 3 * L + j]
         if hit and m[st[M_ENGAGED] + j] != 0.0:
             release(t, j, p, st, m, release_times)
+    c += 4 * L
+    U = st[N_BUSHING]
+    for u in range(U):
+        if (fired[c + u] or fired[c + U + u]) and m[st[M_BU_ENGAGED] + u] != 0.0:
+            release_bushing(t, u, st, m, release_times)
     for e in range(fired.shape[0]):
         if fired[e]:
             return True
@@ -249,6 +280,11 @@ def metrics(t, y, p, st, w, a, cl, tally):
         f_max[j] = max(f_max[j], a[st[A_JF] + j])
         m_max[j] = max(m_max[j], a[st[A_JM] + j])
         drift[j] = max(drift[j], a[st[A_JD] + j])
+    L = st[N_JOINT]
+    for u in range(st[N_BUSHING]):
+        f_max[L + u] = max(f_max[L + u], a[st[A_BF] + u])
+        m_max[L + u] = max(m_max[L + u], a[st[A_BM] + u])
+        drift[L + u] = max(drift[L + u], a[st[A_BG] + u])
     if st[N_PAIR]:
         forces.kinematics(y, st, w)
         distance.evaluate(y, p, st, w, cl)
@@ -332,6 +368,8 @@ def initial_mode(p, st, m):
         m[st[M_SP_CONTACT] + e] = 1.0 if p[st[P_SP_ON] + e] != 0.0 and p[st[P_SP_PRELOAD] + e] > 0.0 else 0.0
     for e in range(st[N_PUSHER]):
         m[st[M_PU_CONTACT] + e] = p[st[P_PU_ON] + e]
+    for u in range(st[N_BUSHING]):
+        m[st[M_BU_ENGAGED] + u] = p[st[P_BU_ON] + u]
     for e in range(st[N_THRUSTER]):
         m[st[M_T_START] + e] = p[st[P_T_START] + e] if st[st[S_T_AFTER] + e] < 0 else INF
 

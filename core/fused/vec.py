@@ -105,3 +105,20 @@ def interp(x, a, i, j, K):
     x0, x1 = a[i + k0], a[i + k0 + 1]
     w = min(max((x - x0) / (x1 - x0), 0.0), 1.0)
     return a[j + k0] + w * (a[j + k0 + 1] - a[j + k0])
+
+
+@njit(**SMALL)
+def relative_rotation_vector(y, a, b):
+    """Rotation vector of ``q_a^-1 q_b`` for bodies a, b of the state ``y (N, 13)`` (the formulas
+    of ``core.quaternion.multiply``, ``conjugate`` and ``rotation_vector``)."""
+    pw, px, py, pz = y[a, 6], -y[a, 7], -y[a, 8], -y[a, 9]
+    qw, qx, qy, qz = y[b, 6], y[b, 7], y[b, 8], y[b, 9]
+    w = pw * qw - px * qx - py * qy - pz * qz
+    v = (pw * qx + px * qw + py * qz - pz * qy,
+         pw * qy - px * qz + py * qw + pz * qx,
+         pw * qz + px * qy - py * qx + pz * qw)
+    if w < 0.0:
+        w, v = -w, scale(-1.0, v)
+    s = norm(v)
+    ang = 2.0 * math.atan2(s, w)
+    return scale(ang / s if s > 1e-8 else 2.0 + s * s / 3.0, v)

@@ -16,7 +16,7 @@ import examples
 from core.simulate import simulate
 from service.compile import compile_scenario
 from service.sampling import Design
-from service.validation import load, validate
+from service.validation import load, load_document, validate
 from tests.core.test_physics import FREEDOM_CASES, WELD, thruster
 from tests.helpers import two_bodies
 
@@ -184,15 +184,42 @@ def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
 
 
 def test_unsupported_models_name_the_reason():
-    bushing = {"name": "bu", "type": "bushing", "bodies": ["a", "b"], "location": [0, 0, 0],
-               "stiffness": [1e6] * 6, "damping": [1e3] * 6, "release": {"at": 0.01}}
-    model, params = two([], [bushing], t_end=0.05)
-    with pytest.raises(ValueError, match="numba engine does not run models with bushings"):
+    doc = load_document(examples.path("lea_hypersonic.yaml"))
+    doc["simulation"]["t_end"] = 0.02
+    model, params = compile_scenario(validate(doc), None, 2)
+    with pytest.raises(ValueError, match="numba engine does not run models with aerodynamic loads"):
         simulate(model, params, engine="numba")
     auto, ref = simulate(model, params), simulate(model, params, engine="numpy")
     assert_same(auto, ref)
     with pytest.raises(ValueError, match="engine must be one of"):
         simulate(model, params, engine="fortran")
+
+
+def bushing(name, location, release):
+    return {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": location,
+            "stiffness": [2e5, 3e5, 2.5e5, 4e5, 3e5, 5e5], "damping": [300.0, 200.0, 250.0, 80.0, 60.0, 90.0],
+            "release": release}
+
+
+def test_bushings_released_by_time_force_and_moment():
+    """Bushings deflected in all six axes by offset thrusters (the rotation-vector path), with
+    damping: one released by time, one by its force limit, one by its moment limit, one left
+    on; the third sample has the time-released one disabled from the start."""
+    loads = [thruster("t1", [1.5, 0.4, 0.3], [1.0, 0.3, -0.2], 900.0), thruster("t2", [0.8, -0.5, 0.6], [0, 0, 1], 400.0)]
+    forces = [bushing("timed", [0.0, 0.3, 0.0], {"at": 0.04}),
+              bushing("by_force", [0.0, -0.3, 0.0], {"force_limit": 150.0}),
+              bushing("by_moment", [0.0, 0.0, 0.3], {"moment_limit": 40.0}),
+              bushing("held", [0.0, 0.0, -0.3], None)]
+    forces[3].pop("release")
+    sc = validate(two_bodies([], forces + loads, t_end=0.12))
+    model, params = compile_scenario(sc, {"forces.timed.enabled": np.array([1.0, 1.0, 0.0])}, 3)
+    fast, ref = both(model, params)
+    assert_same(fast, ref)
+    released = fast.joint_release_time
+    assert np.isfinite(released[:, 1:3]).all() and np.isnan(released[:, 3]).all()
+    np.testing.assert_array_equal(released[:, 0], [0.04, 0.04, np.nan])     # the disabled one never engaged
+    assert fast.joint_force_max[2, 0] == 0.0 and fast.joint_drift_max[2, 0] == 0.0
+    assert (fast.joint_force_max[:, 1] <= 150.0 * (1 + 1e-9)).all()
 
 
 def test_cache_is_dropped_when_any_kernel_source_changes(tmp_path):
