@@ -16,6 +16,7 @@ from __future__ import annotations
 from contextlib import contextmanager
 from typing import Iterator
 
+from numba import typeof
 from numba.core import types
 from numba.core.compiler_lock import global_compiler_lock
 from numba.np import arrayobj
@@ -44,8 +45,6 @@ def plain_indices() -> Iterator[bool]:
 def compiled(dispatcher, *args):
     """``dispatcher`` compiled (or loaded from its cache) for the types of ``args``, with plain
     indices: the kernel's entry point is compiled this way before its first call."""
-    from numba import typeof
-
     sig = tuple(typeof(a) for a in args)
     if sig not in dispatcher.overloads:
         with plain_indices():

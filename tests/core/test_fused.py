@@ -195,10 +195,10 @@ def test_unsupported_models_name_the_reason():
         simulate(model, params, engine="fortran")
 
 
-def bushing(name, location, release):
-    return {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": location,
-            "stiffness": [2e5, 3e5, 2.5e5, 4e5, 3e5, 5e5], "damping": [300.0, 200.0, 250.0, 80.0, 60.0, 90.0],
-            "release": release}
+def bushing(name, location, release=None):
+    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": location,
+            "stiffness": [2e5, 3e5, 2.5e5, 4e5, 3e5, 5e5], "damping": [300.0, 200.0, 250.0, 80.0, 60.0, 90.0]}
+    return item if release is None else dict(item, release=release)
 
 
 def test_bushings_released_by_time_force_and_moment():
@@ -209,8 +209,7 @@ def test_bushings_released_by_time_force_and_moment():
     forces = [bushing("timed", [0.0, 0.3, 0.0], {"at": 0.04}),
               bushing("by_force", [0.0, -0.3, 0.0], {"force_limit": 150.0}),
               bushing("by_moment", [0.0, 0.0, 0.3], {"moment_limit": 40.0}),
-              bushing("held", [0.0, 0.0, -0.3], None)]
-    forces[3].pop("release")
+              bushing("held", [0.0, 0.0, -0.3])]
     sc = validate(two_bodies([], forces + loads, t_end=0.12))
     model, params = compile_scenario(sc, {"forces.timed.enabled": np.array([1.0, 1.0, 0.0])}, 3)
     fast, ref = both(model, params)
