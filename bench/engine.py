@@ -10,7 +10,7 @@ kernel ``numba``, whose compilation or cache load is done once before timing, an
 reference path). Accuracy is reported for the separation velocity and the upper
 stage's tip-off rate q_end. Peak memory is the process's max RSS after each batch size. Last,
 examples/lea_hypersonic.yaml runs with its aero tables and without an atmosphere (no aero
-loads), same batch, same steps: the ratio is the cost of the aerodynamics.
+loads), same batch, on each engine: the ratio per step is the cost of the aerodynamics.
 """
 
 from __future__ import annotations
@@ -108,10 +108,11 @@ def main() -> None:
             print(f"jettison {engine:5s} B={B:>7}: {rate:9.1f} samples/s ({rate / base_rate:7.1f}x baseline);"
                   f" rel. error v {np.abs(v / v_ref - 1).max():.2e}, q {np.abs(q / q_ref - 1).max():.2e};"
                   f" peak RSS {rss:.0f} MiB")
-    aero_cost(args.aero_batch)
+    for engine in engines:
+        aero_cost(args.aero_batch, engine)
 
 
-def aero_cost(B: int) -> None:
+def aero_cost(B: int, engine: str) -> None:
     """examples/lea_hypersonic.yaml with its tables against the same scenario without atmosphere."""
     doc = load_document(examples.path("lea_hypersonic.yaml"))
     rates, steps = {}, {}
@@ -119,12 +120,13 @@ def aero_cost(B: int) -> None:
         d = {**doc, "environment": {**doc["environment"], "atmosphere": atmosphere}}
         model, params = compile_scenario(validate(d), batch=B)
         t0 = time.perf_counter()
-        res = simulate(model, params, engine="numpy")   # the kernel has no aero
+        res = simulate(model, params, engine=engine)
         rates[label] = B / (time.perf_counter() - t0)
         steps[label] = res.steps.mean()
-        print(f"lea_hypersonic {label}, B={B}: {rates[label]:.1f} samples/s ({int(res.steps.mean())} steps per sample)")
+        print(f"lea_hypersonic {engine} {label}, B={B}: {rates[label]:.1f} samples/s"
+              f" ({int(res.steps.mean())} steps per sample)")
     per_step = (rates["aero off"] * steps["aero off"]) / (rates["aero on"] * steps["aero on"])
-    print(f"aerodynamics cost: a step with the tables takes {per_step:.2f}x the aero-free step")
+    print(f"aerodynamics cost ({engine}): a step with the tables takes {per_step:.2f}x the aero-free step")
 
 
 if __name__ == "__main__":

@@ -133,19 +133,16 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | list = 
     model : the static model.
     params : the parameter block, batch ``B`` (see ``service.compile`` for its keys).
     history_samples : batch positions whose history points are recorded.
-    engine : ``numpy`` (the reference loop below), ``numba`` (the compiled kernel of
-        ``core.fused``; an error for a model it does not support) or ``auto`` (the kernel where it
-        applies). The kernel does not record histories: history samples, and the samples the
+    engine : ``numpy`` (the reference loop below), or ``numba`` (the compiled kernel of
+        ``core.fused``); ``auto``, the default, is the kernel today (the name leaves the choice to
+        the library). The kernel does not record histories: history samples, and the samples the
         kernel hands back, run on the numpy path.
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, not {engine!r}")
     hist = np.unique(np.asarray(history_samples, int))
     run = _Run(model, params, hist)
-    reason = fused.unsupported(model)
-    if engine == "numba" and reason:
-        raise ValueError(f"the numba engine does not run models with {reason}; use engine='numpy' or 'auto'")
-    if engine == "numpy" or reason:
+    if engine == "numpy":
         _integrate(run)
         return _result(run)
     rest = np.setdiff1d(np.arange(run.B), hist)

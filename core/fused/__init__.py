@@ -2,9 +2,8 @@
 
 The numpy path of ``core.simulate`` is the reference: this package runs the same model, the same
 step rule, events and metrics one sample at a time in compiled code, and the tests hold the two
-to the same results. Models with aerodynamic tables run on the numpy path (``unsupported``
-says why), and so do single samples the kernel hands back (non-finite states,
-redundant constraint sets).
+to the same results. Single samples the kernel hands back (non-finite states, redundant
+constraint sets) run on the numpy path.
 """
 
 from __future__ import annotations
@@ -41,10 +40,9 @@ _drop_stale_cache()
 
 from core.fused import layout, stepper  # noqa: E402  (after the cache check)
 from core.fused.indexing import compiled  # noqa: E402
-from core.fused.layout import unsupported  # noqa: E402
 from core.model import Model, Params  # noqa: E402
 
-__all__ = ["RUNNING", "integrate", "unsupported"]
+__all__ = ["RUNNING", "integrate"]
 
 # the running arrays of core.simulate that the kernel reads and writes, in stepper.Out's order
 RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift")
@@ -66,9 +64,11 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     idx = np.ascontiguousarray(idx, np.int64)
     status = np.zeros(params.batch, np.int64)
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
+    w = None
     for lo in range(0, len(idx), CHUNK):
         rows = idx[lo:lo + CHUNK]
         p, st = layout.build(model, params.take(rows))
-        args = (rows, p, st, o)
+        w = layout.work(model, st) if w is None else w
+        args = (rows, p, st, w, o)
         compiled(stepper.run, *args)(*args)
     return np.flatnonzero(status[idx] == stepper.DEFER)

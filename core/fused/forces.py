@@ -1,5 +1,5 @@
-"""The compiled right-hand side of one sample: kinematics, gravity, springs, pushers, thrusters,
-Newton-Euler and the constraint solve (``core.fused.constraints``).
+"""The compiled right-hand side of one sample: kinematics, gravity, springs, pushers, bushings,
+thrusters, aerodynamics (``core.fused.aero``), Newton-Euler and the constraint solve (``core.fused.constraints``).
 
 It is ``core.dynamics.rhs`` for one sample, term by term (the reference); the torque and
 gyroscopic terms are formed in body axes, ``dw_B = I^-1 (R^T T_W - w_B x I w_B)``, which is the
@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-from core.fused import constraints
+from core.fused import aero, constraints
 from core.fused.kin import point, position
 from core.fused.layout import (
     A_PU_S, A_SP_LAW, A_SP_S, GRAV, M_PU_CONTACT, M_SP_CONTACT, M_T_ON, M_T_START, N_BODY, N_PUSHER, N_SPRING,
@@ -21,7 +21,7 @@ from core.fused.layout import (
     P_MASS, P_PU_ATTACH, P_PU_DIR, P_PU_F, P_PU_ON, P_PU_X, P_SP_ATTACH, P_SP_C, P_SP_DIR, P_SP_K, P_SP_ON,
     P_SP_PRELOAD, P_T_DIR, P_T_F, P_T_ON, P_T_POINT, P_T_TIME, S_PU_A, S_PU_B, S_PU_BYTIME, S_SP_A, S_SP_B,
     S_T_BODY, W_DU, W_F, W_R, W_T, W_WW, A_BF, A_BM, A_BG, M_BU_ENGAGED, N_BUSHING, P_BU_C, P_BU_K, P_BU_LOC,
-    P_BU_ON, S_BU_A, S_BU_B,
+    P_BU_ON, S_BU_A, S_BU_B, N_AERO,
 )
 from core.fused.vec import (
     JIT, SMALL, add_to, at, cross, dot, interp, mul, mul_t, norm, quat_to_matrix, relative_rotation_vector, scale,
@@ -139,6 +139,8 @@ def applied(t, y, p, st, w, m, aux):
             _, arm = position(y, p, st, w, n, at(p, st[P_T_POINT] + 3 * e))
             add_to(w, st[W_F] + 3 * n, f)
             add_to(w, st[W_T] + 3 * n, cross(arm, f))
+    if st[N_AERO]:
+        aero.loads(y, p, st, w)
 
 
 @njit(**JIT)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.aero import FLIGHT_AXES, POSE_AXES
 from core.joints import static_row_mask
 from core.model import Model, Params
 
@@ -41,24 +42,58 @@ M_ENGAGED, M_SP_CONTACT, M_PU_CONTACT, M_T_START, M_T_ON, N_M = range(97, 103)
 A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE, A_SP_S, A_SP_LAW, A_PU_S, N_A, N_W = range(103, 113)
 # bushings: count, per-sample fields, topology, mode, aux; then the header's size
 (N_BUSHING, P_BU_LOC, P_BU_K, P_BU_C, P_BU_ON, P_BU_RELEASE, P_BU_FLIM, P_BU_MLIM, S_BU_A, S_BU_B,
- M_BU_ENGAGED, A_BF, A_BM, A_BG, N_ST) = range(113, 128)
+ M_BU_ENGAGED, A_BF, A_BM, A_BG) = range(113, 127)
+# aerodynamics: counts and settings, per-sample fields, topology and table descriptors, work
+(N_AERO, ATM, RADIAL, P_AE_AREA, P_AE_LEN, P_AE_POINT, P_AE_FSCALE, P_AE_CSCALE, P_AE_ISCALE, P_AE_ALT0,
+ P_AE_UP, P_AE_RE, P_ATM_RHO, P_ATM_A, S_AE_BODY, S_AE_REL, S_AE_FREE, S_AE_INTER, S_TB, W_TAB, W_FS, W_IX, W_IW,
+ W_AC, N_ST) = range(127, 152)
 # settings in the P_CONST block
 C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL = range(5)
 KINDS = ("ps", "pc", "pt", "cc")
 GRAVITY = {"none": 0, "uniform": 1, "point_mass": 2, "j2": 3}
+ATMOSPHERE = {"constant": 1, "us1976": 2}
+AXES = FLIGHT_AXES + POSE_AXES        # a table axis' code is its position here
 _POINTS = {"ps": ("p", "a"), "pc": ("p", "a", "b"), "pt": ("p", "a", "b"), "cc": ("a1", "b1", "a2", "b2")}
 _RADII = {"ps": ("r", "pr"), "pc": ("r", "pr"), "pt": ("r", "pr"), "cc": ("r1", "r2")}
 
 
-def unsupported(model: Model) -> str | None:
-    """Why the kernel cannot run ``model`` (None when it can)."""
-    if model.aero is not None:
-        return "aerodynamic loads"
-    return None
+def _tables(model: Model) -> tuple[list, list, np.ndarray]:
+    """The aero tables of ``model``: per aero body its free and interaction table number (-1:
+    none), the descriptor of each table (axis count, values offset, then code, length and grid
+    offset per axis; offsets into the table block) and the table block (grids, C-order values)."""
+    ids, desc, block = [], [], []
+    size = 0
+    for tables in (model.aero.free, model.aero.interaction) if model.aero else ():
+        col = []
+        for t in tables:
+            if t is None:
+                col.append(-1)
+                continue
+            d = [len(t.axes), 0]
+            for name, grid in zip(t.axes, t.grids):
+                d += [AXES.index(name), len(grid), size]
+                block.append(grid)
+                size += len(grid)
+            d[1] = size
+            block.append(t.values.ravel())
+            size += t.values.size
+            col.append(len(desc))
+            desc.append(d)
+        ids.append(col)
+    return ids, desc, np.concatenate(block) if block else np.zeros(0)
+
+
+def work(model: Model, st: np.ndarray) -> np.ndarray:
+    """The work buffer ``w (n_w,)`` of a run: zeros, with the aero tables in place."""
+    w = np.zeros(st[N_W])
+    table = _tables(model)[2]
+    w[st[W_TAB]:st[W_TAB] + len(table)] = table
+    return w
 
 
 def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
-    """The per-sample rows ``p (B, n_p)`` and the static ints ``st``."""
+    """The per-sample rows ``p (B, n_p)`` and the static ints ``st``; ``work`` makes the
+    matching work buffer."""
     B, N, L = params.batch, model.n_body, model.n_joint
     st: dict[int, int] = {}
     cols: list[np.ndarray] = []
@@ -95,6 +130,13 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                       (P_BU_ON, "bushing_enabled"), (P_BU_RELEASE, "bushing_release_at"),
                       (P_BU_FLIM, "bushing_force_limit"), (P_BU_MLIM, "bushing_moment_limit")):
         put(key, params[name])
+    A = len(model.aero.bodies) if model.aero else 0
+    for key, name, size in ((P_AE_AREA, "aero_area", A), (P_AE_LEN, "aero_length", A), (P_AE_POINT, "aero_point", 3 * A),
+                             (P_AE_FSCALE, "aero_free_scale", A), (P_AE_CSCALE, "aero_coef_scale", 6 * A),
+                             (P_AE_ISCALE, "aero_inter_scale", A), (P_AE_ALT0, "origin_altitude", 1),
+                             (P_AE_UP, "aero_up", 3), (P_AE_RE, "aero_earth_radius", 1), (P_ATM_RHO, "atm_density", 1),
+                             (P_ATM_A, "atm_sound", 1)):
+        put(key, params[name] if name in params else np.zeros((B, size)))
     # joint frames transposed: row k of each 3x3 block is joint axis k (stack axes)
     put(P_J_FRAME, np.swapaxes(params["joint_frame"], -1, -2))
 
@@ -138,17 +180,28 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                         (S_CL_KIND, kind), (S_CL_PAIR, pair), (S_CL_B1, b1), (S_CL_B2, b2),
                         (S_BU_A, model.bushing_body_a), (S_BU_B, model.bushing_body_b)):
         topo(key, values)
+    ids, desc, table = _tables(model)
+    ae = model.aero
+    for key, values in ((S_AE_BODY, ae.bodies if ae else []), (S_AE_REL, ae.relative_to if ae else []),
+                        (S_AE_FREE, ids[0] if ae else []), (S_AE_INTER, ids[1] if ae else [])):
+        topo(key, values)
+    starts = np.cumsum([0] + [len(d) for d in desc])[:-1]
+    topo(S_TB, N_ST + len(ints) + len(desc) + starts)   # the descriptors follow these addresses
+    ints.extend(v for d in desc for v in d)
     U = len(model.bushing_names)
     st.update({N_BODY: N, N_SPRING: Ns, N_PUSHER: Np, N_JOINT: L, N_THRUSTER: T, K_PUSHER: K, K_THRUSTER: KT,
                N_PAIR: cm.n_pair, GRAV: GRAVITY[model.gravity], N_EVENT: Ns + Np + Np * K + 4 * L + 2 * U,
-               N_CL_ROW: len(kind), N_BUSHING: U})
+               N_CL_ROW: len(kind), N_BUSHING: U, N_AERO: A, ATM: ATMOSPHERE.get(ae.atmosphere, 0) if ae else 0,
+               RADIAL: int(bool(ae and ae.radial))})
+    n_axes = max([d[0] for d in desc], default=0)
     # scratch, mode and aux addresses
     Kr = 6 * L
     addr = 0
     for key, size in ((W_R, 9 * N), (W_WW, 3 * N), (W_F, 3 * N), (W_T, 3 * N), (W_DU, 6 * N), (W_INV_I, 9 * N),
                       (W_EA, 9), (W_EB, 9), (W_J, 12 * Kr), (W_JM, 12 * Kr), (W_C, Kr), (W_AXES, 3 * Kr),
                       (W_A, Kr * Kr), (W_CH, Kr * Kr), (W_CHINV, Kr * Kr), (W_RHS, Kr), (W_X, Kr), (W_RES, Kr),
-                      (W_DX, Kr), (W_S, Kr), (W_BODY, 2 * Kr), (W_KIND, Kr), (W_JOINT, Kr), (W_INV_M, N), (W_CHD, Kr)):
+                      (W_DX, Kr), (W_S, Kr), (W_BODY, 2 * Kr), (W_KIND, Kr), (W_JOINT, Kr), (W_INV_M, N), (W_CHD, Kr),
+                      (W_TAB, len(table)), (W_FS, 4 * N), (W_IX, n_axes), (W_IW, n_axes), (W_AC, 12)):
         st[key], addr = addr, addr + size
     st[N_W] = addr
     addr = 0

@@ -22,7 +22,7 @@ from core.fused import distance, forces
 from core.fused.layout import (
     A_JD, A_JF, A_JM, A_JANGLE, A_JTRAVEL, A_PU_S, A_SP_LAW, A_SP_S, C_DT, C_FREE_DT, C_HISTORY_DT, C_T_END, C_TOL,
     K_PUSHER, K_THRUSTER, M_ENGAGED, M_PU_CONTACT, M_SP_CONTACT, M_T_ON, M_T_START, N_A, N_BODY, N_EVENT, N_JOINT,
-    N_M, N_PAIR, N_PUSHER, N_SPRING, N_THRUSTER, N_W, P_CONST, P_J_ALIM, P_J_FLIM, P_J_MLIM, P_J_RELEASE, P_J_TLIM,
+    N_M, N_PAIR, N_PUSHER, N_SPRING, N_THRUSTER, P_CONST, P_J_ALIM, P_J_FLIM, P_J_MLIM, P_J_RELEASE, P_J_TLIM,
     P_PU_KINK, P_PU_ON, P_PU_STROKE, P_PU_TKINK, P_SP_K, P_SP_ON, P_SP_PRELOAD, P_SP_STROKE, P_T_DELAY, P_T_F,
     P_T_KINK, P_T_LAST, P_T_ON, P_T_START, S_J_ANGLE, S_J_TRAVEL, S_T_AFTER, A_BF, A_BG, A_BM, M_BU_ENGAGED,
     N_BUSHING, P_BU_FLIM, P_BU_MLIM, P_BU_ON, P_BU_RELEASE,
@@ -441,11 +441,11 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
 
 
 @njit(**ALLOCATING)
-def run(idx, P, st, out):
-    """Sample ``idx[i]`` of ``out`` from parameter row ``P[i]``, for every i; ``out.status`` gets
-    DONE or DEFER per sample."""
+def run(idx, P, st, w, out):
+    """Sample ``idx[i]`` of ``out`` from parameter row ``P[i]``, for every i, with the work buffer
+    ``w`` (``layout.work``); ``out.status`` gets DONE or DEFER per sample."""
     N, n = st[N_BODY], st[N_EVENT]
-    w, m = np.zeros(st[N_W]), np.zeros(st[N_M])
+    m = np.zeros(st[N_M])
     A, E = np.zeros((3, st[N_A])), np.zeros((3, n))
     Y = np.zeros((10, N, 13))
     fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)

@@ -108,15 +108,20 @@ def interp(x, a, i, j, K):
 
 
 @njit(**SMALL)
-def relative_rotation_vector(y, a, b):
-    """Rotation vector of ``q_a^-1 q_b`` for bodies a, b of the state ``y (N, 13)`` (the formulas
-    of ``core.quaternion.multiply``, ``conjugate`` and ``rotation_vector``)."""
+def relative_quaternion(y, a, b):
+    """``q_a^-1 q_b`` for bodies a, b of the state ``y (N, 13)`` (``core.quaternion.multiply``
+    of ``conjugate(q_a)`` and ``q_b``), as (w, x, y, z)."""
     pw, px, py, pz = y[a, 6], -y[a, 7], -y[a, 8], -y[a, 9]
     qw, qx, qy, qz = y[b, 6], y[b, 7], y[b, 8], y[b, 9]
-    w = pw * qw - px * qx - py * qy - pz * qz
-    v = (pw * qx + px * qw + py * qz - pz * qy,
-         pw * qy - px * qz + py * qw + pz * qx,
-         pw * qz + px * qy - py * qx + pz * qw)
+    return (pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw)
+
+
+@njit(**SMALL)
+def relative_rotation_vector(y, a, b):
+    """Rotation vector of ``q_a^-1 q_b`` (``core.quaternion.rotation_vector``)."""
+    w, vx, vy, vz = relative_quaternion(y, a, b)
+    v = (vx, vy, vz)
     if w < 0.0:
         w, v = -w, scale(-1.0, v)
     s = norm(v)

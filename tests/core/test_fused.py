@@ -58,13 +58,13 @@ def assert_same(fast, ref):
 # example: (samples, t_end override, release override). payload_kickoff's weld holds for 10 s of
 # 1 ms steps, which the numpy path takes a minute over at this batch size, so it is released
 # at 0.5 s here; composite_orbit's 2000 s belong to the drift test.
-EXAMPLES = {"stage_skirt": (24, None, {}), "lea_pusher": (24, None, {}),
+EXAMPLES = {"stage_skirt": (24, None, {}), "lea_pusher": (24, None, {}), "lea_hypersonic": (24, None, {}),
             "payload_kickoff": (8, 1.5, {"joints.interface_ring.release.at": 0.5}), "composite_orbit": (10, 200.0, {})}
 
 
 @pytest.mark.parametrize("name", sorted(EXAMPLES))
 def test_examples_with_their_dispersions(name):
-    """Dispersed samples of every bundled example the kernel runs (lea_hypersonic has aero)."""
+    """Dispersed samples of every bundled example."""
     sc = load(examples.path(f"{name}.yaml"))
     n, t_end, release = EXAMPLES[name]
     if t_end is not None:
@@ -183,16 +183,51 @@ def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
     assert_same(simulate(model, params, history_samples=[1, 4], engine="numba"), ref)
 
 
-def test_unsupported_models_name_the_reason():
-    doc = load_document(examples.path("lea_hypersonic.yaml"))
-    doc["simulation"]["t_end"] = 0.02
-    model, params = compile_scenario(validate(doc), None, 2)
-    with pytest.raises(ValueError, match="numba engine does not run models with aerodynamic loads"):
-        simulate(model, params, engine="numba")
-    auto, ref = simulate(model, params), simulate(model, params, engine="numpy")
-    assert_same(auto, ref)
+def test_engine_names_are_checked():
+    model, params = two([WELD], [], t_end=0.01)
     with pytest.raises(ValueError, match="engine must be one of"):
         simulate(model, params, engine="fortran")
+
+
+def grid_table(rng, axes: dict) -> dict:
+    """Random coefficients on the grid ``axes`` (every coefficient, so all six are read)."""
+    shape = tuple(len(v) for v in axes.values())
+    return {"axes": axes, "coefficients": {c: (rng.normal(0, 0.05, shape)).tolist()
+                                           for c in ("CA", "CY", "CN", "Cl", "Cm", "Cn")}}
+
+
+@pytest.mark.parametrize("environment", ["us1976_up", "us1976_radial", "constant"])
+def test_aero_tables_in_every_atmosphere(environment):
+    """Both bodies with free tables over mach, alpha and a single-point beta axis, b with a 5-axis
+    interaction table over pose (translations and two angles) and the other body's sideslip,
+    queried outside the grids too (clamped): flying through a 10 deg incidence with rates, under
+    a pusher, in the standard atmosphere (altitude along up, or from the geocentric radius with
+    point-mass gravity) or a constant one."""
+    rng = np.random.default_rng(4)
+    free = {"axes": {"mach": [0.5, 1.0, 2.0], "alpha_deg": [-10.0, 0.0, 5.0, 15.0], "beta_deg": [0.0]}}
+    inter = {"dx": [0.0, 0.1, 0.3], "dz": [-0.02, 0.0, 0.02], "dphi_deg": [-1.0, 1.0],
+             "dpsi_deg": [-0.5, 0.0, 0.5], "beta_deg": [-2.0, 2.0]}
+    doc = two_bodies([dict(WELD, release={"at": 0.02})],
+                     [{"name": "p", "type": "pusher", "bodies": ["a", "b"], "attach": [0, 0, 0], "direction": [1, 0, 0],
+                       "force_vs_extension": {"extension": [0, 0.2], "force": [3e4, 1e4]}, "stroke": 0.2}], t_end=0.15)
+    for body, area in zip(doc["bodies"], (2.0, 1.2)):
+        body["aero"] = {"reference": {"area": area, "length": 3.0, "moment_point": [0.3, 0.0, 0.05]},
+                        "free": {**free, **grid_table(rng, free["axes"])}}
+    doc["bodies"][1]["aero"]["interaction"] = {"relative_to": "a", **grid_table(rng, inter)}
+    velocity = [450.0, 12.0, 60.0]
+    doc["stack"] = {"position": [0, 0, 0], "velocity": velocity, "attitude": {"roll_deg": 3.0, "pitch_deg": 10.0,
+                                                                              "yaw_deg": -2.0},
+                    "angular_velocity": [0.1, -0.2, 0.05]}
+    doc["environment"] = {"gravity": {"model": "none"}, "atmosphere": {"model": "us1976"}, "origin_altitude": 12000.0}
+    if environment == "us1976_radial":
+        doc["stack"]["position"] = [6_378_137.0 + 12000.0, 0, 0]
+        doc["environment"] = {"gravity": {"model": "point_mass", "mu": 3.986004418e14}, "atmosphere": {"model": "us1976"}}
+    elif environment == "constant":
+        doc["environment"]["atmosphere"] = {"model": "constant", "density": 0.3, "speed_of_sound": 320.0}
+    model, params = compile_scenario(validate(doc), {"bodies.b.aero.interaction.scale": np.array([1.0, 2.0, 0.5])}, 3)
+    fast, ref = both(model, params)
+    assert_same(fast, ref)
+    assert np.ptp(fast.y_end[:, 1, 11]) > 1e-3          # the interaction scale moves the pitch rate
 
 
 def bushing(name, location, release=None):

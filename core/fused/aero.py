@@ -1,0 +1,144 @@
+"""Compiled aerodynamic loads of one sample (``core.aero``, ``core.atmosphere``, ``core.tables``).
+
+The tables sit in the work buffer (``layout.work``), described by ints in ``st``: per table its
+axis count and values offset, then per axis its code (``layout.AXES``), length and grid offset.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from core.atmosphere import G0, GAMMA, R0, R_AIR, _H, _L, _P, _T
+from core.fused.layout import (
+    ATM, N_AERO, N_BODY, P_AE_ALT0, P_AE_AREA, P_AE_CSCALE, P_AE_FSCALE, P_AE_ISCALE, P_AE_LEN, P_AE_POINT, P_AE_RE,
+    P_AE_UP, P_ATM_A, P_ATM_RHO, P_CG, RADIAL, S_AE_BODY, S_AE_FREE, S_AE_INTER, S_AE_REL, S_TB, W_F, W_FS, W_IW,
+    W_IX, W_R, W_T, W_TAB, W_AC,
+)
+from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_quaternion, sub
+
+DEG = 180.0 / math.pi
+
+
+@njit(**SMALL)
+def us1976(z):
+    """Density and speed of sound at geometric altitude z (``core.atmosphere.us1976``)."""
+    H = R0 * z / (R0 + z)
+    k = 0
+    for i in range(1, _H.shape[0]):
+        if _H[i] <= H:
+            k = i
+    dH = H - _H[k]
+    T = _T[k] + _L[k] * dH
+    if _L[k] == 0.0:
+        p = _P[k] * math.exp(-G0 * dH / (R_AIR * _T[k]))
+    else:
+        p = _P[k] * (_T[k] / (_T[k] + _L[k] * dH)) ** (G0 / (R_AIR * _L[k]))
+    return p / (R_AIR * T), math.sqrt(GAMMA * R_AIR * T)
+
+
+@njit(**SMALL)
+def flight_state(y, p, st, w, n):
+    """Mach, alpha and beta (deg) and dynamic pressure of body n into ``w[W_FS + 4 n]``."""
+    v_B = mul_t(w, st[W_R] + 9 * n, (y[n, 3], y[n, 4], y[n, 5]))
+    speed = norm(v_B)
+    if st[ATM] == 2:
+        r = (y[n, 0], y[n, 1], y[n, 2])
+        alt = norm(r) - p[st[P_AE_RE]] if st[RADIAL] else p[st[P_AE_ALT0]] + dot(r, at(p, st[P_AE_UP]))
+        rho, a = us1976(alt)
+    else:
+        rho, a = p[st[P_ATM_RHO]], p[st[P_ATM_A]]
+    o = st[W_FS] + 4 * n
+    w[o] = speed / a
+    w[o + 1] = DEG * math.atan2(v_B[2], v_B[0])
+    w[o + 2] = DEG * math.asin(min(max(v_B[1] / (speed if speed > 0.0 else 1.0), -1.0), 1.0))
+    w[o + 3] = 0.5 * rho * speed * speed
+
+
+@njit(**SMALL)
+def relative_pose(y, p, st, w, this, other):
+    """Pose of body ``this`` in ``other``'s frame minus its t = 0 value: dx, dy, dz (m) and the
+    3-2-1 angles (deg) of ``q_other^-1 q_this``."""
+    d = mul_t(w, st[W_R] + 9 * other, (y[this, 0] - y[other, 0], y[this, 1] - y[other, 1], y[this, 2] - y[other, 2]))
+    d = sub(d, sub(at(p, st[P_CG] + 3 * this), at(p, st[P_CG] + 3 * other)))
+    qw, qx, qy, qz = relative_quaternion(y, other, this)
+    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    pitch = math.asin(min(max(2.0 * (qw * qy - qz * qx), -1.0), 1.0))
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return (d[0], d[1], d[2], DEG * roll, DEG * pitch, DEG * yaw)
+
+
+@njit(**JIT)
+def table(st, w, t, body, pose, out):
+    """Multilinear value of table t (``core.tables.grid_interp``, clamped at its edges): its 6
+    coefficients at address ``out`` of w. Flight axes come from body's flight state, pose axes
+    from ``pose``."""
+    d = st[st[S_TB] + t]
+    k, base = st[d], st[W_TAB]
+    lo, wt = st[W_IX], st[W_IW]
+    for j in range(k):
+        code, n, g = st[d + 2 + 3 * j], st[d + 3 + 3 * j], base + st[d + 4 + 3 * j]
+        x = w[st[W_FS] + 4 * body + code] if code < 3 else pose[code - 3]
+        if n == 1:
+            w[lo + j], w[wt + j] = 0.0, 0.0
+            continue
+        x = min(max(x, w[g]), w[g + n - 1])
+        i = 0
+        for m in range(1, n - 1):
+            if w[g + m] <= x:
+                i = m
+        w[lo + j], w[wt + j] = i, (x - w[g + i]) / (w[g + i + 1] - w[g + i])
+    for c in range(6):
+        w[out + c] = 0.0
+    vals = base + st[d + 1]
+    for corner in range(1 << k):
+        weight, flat, skip = 1.0, 0, False
+        for j in range(k):
+            n = st[d + 3 + 3 * j]
+            bit = (corner >> (k - 1 - j)) & 1
+            if bit and n == 1:
+                skip = True
+                break
+            flat = flat * n + int(w[lo + j]) + bit
+            weight *= w[wt + j] if bit else 1.0 - w[wt + j]
+        if skip:
+            continue
+        for c in range(6):
+            w[out + c] += weight * w[vals + 6 * flat + c]
+
+
+@njit(**JIT)
+def loads(y, p, st, w):
+    """Aerodynamic forces and torques of every aero body into ``w[W_F]``, ``w[W_T]``
+    (``core.aero.loads``)."""
+    C, tmp = st[W_AC], st[W_AC] + 6
+    for n in range(st[N_BODY]):
+        flight_state(y, p, st, w, n)
+    nopose = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for k in range(st[N_AERO]):
+        n = st[st[S_AE_BODY] + k]
+        for c in range(6):
+            w[C + c] = 0.0
+        ft = st[st[S_AE_FREE] + k]
+        if ft >= 0:
+            table(st, w, ft, n, nopose, tmp)
+            s = p[st[P_AE_FSCALE] + k]
+            for c in range(6):
+                w[C + c] += s * p[st[P_AE_CSCALE] + 6 * k + c] * w[tmp + c]
+        it = st[st[S_AE_INTER] + k]
+        if it >= 0:
+            other = st[st[S_AE_REL] + k]
+            table(st, w, it, other, relative_pose(y, p, st, w, n, other), tmp)
+            s = p[st[P_AE_ISCALE] + k]
+            for c in range(6):
+                w[C + c] += s * w[tmp + c]
+        qS = w[st[W_FS] + 4 * n + 3] * p[st[P_AE_AREA] + k]
+        f_B = (-qS * w[C], qS * w[C + 1], -qS * w[C + 2])
+        qSL = qS * p[st[P_AE_LEN] + k]
+        arm = sub(at(p, st[P_AE_POINT] + 3 * k), at(p, st[P_CG] + 3 * n))
+        m_B = cross(arm, f_B)
+        r = st[W_R] + 9 * n
+        add_to(w, st[W_F] + 3 * n, mul(w, r, f_B))
+        add_to(w, st[W_T] + 3 * n, mul(w, r, (qSL * w[C + 3] + m_B[0], qSL * w[C + 4] + m_B[1],
+                                                     qSL * w[C + 5] + m_B[2])))
