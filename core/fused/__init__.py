@@ -57,9 +57,10 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     """Run samples ``idx (M,)`` of the batch in the arrays of ``out``, in place.
 
     ``out`` maps the names of ``RUNNING`` to the running arrays of ``core.simulate`` (``t (B,)``,
-    ``y (B, N, 13)`` holding the initial states, ``steps``, ``release (B, L)``,
-    ``cl_min``/``cl_time (B, P)``, ``f_max``/``m_max``/``drift (B, L)``), initialised as that
-    path initialises them. Returns the positions in ``idx`` that must be rerun by the numpy path.
+    ``y (B, N, 13)`` holding the initial states, ``steps``, ``cl_min``/``cl_time (B, P)``, and
+    ``release``/``f_max``/``m_max``/``drift (B, L + U)``, joints then bushings), initialised as
+    that path initialises them. Returns the positions in ``idx`` that must be rerun by the numpy
+    path.
     """
     idx = np.ascontiguousarray(idx, np.int64)
     status = np.zeros(params.batch, np.int64)

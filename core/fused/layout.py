@@ -7,8 +7,9 @@ about 1 us per right-hand side, more than its arithmetic. So the kernel reads fi
 - ``p (B, n_p)`` float: every per-sample number of the parameter block, one row per sample;
 - ``st (n_st,)`` int: element counts, topology (body indices, blocked axes) and the address of
   every field in ``p``, ``w``, ``m`` and ``a``;
-- ``w (n_w,)`` float: kinematics and constraint-solve scratch of one evaluation;
-- ``m (n_m,)`` float: the discrete mode (engaged joints, contacts, thruster starts);
+- ``w (n_w,)`` float: kinematics and constraint-solve scratch of one evaluation, and the
+  model's aero tables (read-only, put in place by ``work``);
+- ``m (n_m,)`` float: the discrete mode (engaged joints and bushings, contacts, thruster starts);
 - ``a (n_a,)`` float: the evaluation's aux quantities (joint loads, extensions).
 
 ``st[X]`` for a constant ``X`` below is a count or the address of field X; field X of element
