@@ -189,12 +189,13 @@ def _schur(p, st, w, m, K):
             store(w, o + 3, mul(w, INV_I + 9 * n, at(w, r + 3)))
         a0, a1 = int(w[body + 2 * q]), int(w[body + 2 * q + 1])
         w[RHS + q] = w[st[W_C] + q] - _part(w, J + 12 * q, DU + 6 * a0, lin) - _part(w, J + 12 * q + 6, DU + 6 * a1, lin)
-        sq = 1.0 / math.sqrt(_entry(w, J, JM, body, KIND, q, q))
+        diag = _entry(w, J, JM, body, KIND, q, q)
+        sq = 1.0 / math.sqrt(diag)
         w[S + q] = sq
         w[RHS + q] *= sq
+        w[A + K * q + q] = diag * sq * sq
     for q in range(m):
         sq = w[S + q]
-        w[A + K * q + q] = _entry(w, J, JM, body, KIND, q, q) * sq * sq
         for r in range(q):
             w[A + K * q + r] = w[A + K * r + q] = _entry(w, J, JM, body, KIND, q, r) * sq * w[S + r]
 

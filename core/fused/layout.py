@@ -137,7 +137,7 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                              (P_AE_ISCALE, "aero_inter_scale", A), (P_AE_ALT0, "origin_altitude", 1),
                              (P_AE_UP, "aero_up", 3), (P_AE_RE, "aero_earth_radius", 1), (P_ATM_RHO, "atm_density", 1),
                              (P_ATM_A, "atm_sound", 1)):
-        put(key, params[name] if name in params else np.zeros((B, size)))
+        put(key, g(name, (size,)))
     # joint frames transposed: row k of each 3x3 block is joint axis k (stack axes)
     put(P_J_FRAME, np.swapaxes(params["joint_frame"], -1, -2))
 

@@ -16,8 +16,8 @@ import examples
 from core.simulate import simulate
 from service.compile import compile_scenario
 from service.sampling import Design
-from service.validation import load, load_document, validate
-from tests.core.test_physics import FREEDOM_CASES, WELD, thruster
+from service.validation import load, validate
+from tests.core.test_physics import FREEDOM_CASES, WELD, bushing, thruster
 from tests.helpers import two_bodies
 
 FIELDS = ("y_end", "t_end", "clearance_min", "clearance_min_time", "joint_force_max", "joint_moment_max",
@@ -230,10 +230,9 @@ def test_aero_tables_in_every_atmosphere(environment):
     assert np.ptp(fast.y_end[:, 1, 11]) > 1e-3          # the interaction scale moves the pitch rate
 
 
-def bushing(name, location, release=None):
-    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": location,
-            "stiffness": [2e5, 3e5, 2.5e5, 4e5, 3e5, 5e5], "damping": [300.0, 200.0, 250.0, 80.0, 60.0, 90.0]}
-    return item if release is None else dict(item, release=release)
+def damped(name, location, release=None):
+    return bushing(release, name, location, stiffness=(2e5, 3e5, 2.5e5, 4e5, 3e5, 5e5),
+                   damping=(300.0, 200.0, 250.0, 80.0, 60.0, 90.0))
 
 
 def test_bushings_released_by_time_force_and_moment():
@@ -241,10 +240,10 @@ def test_bushings_released_by_time_force_and_moment():
     damping: one released by time, one by its force limit, one by its moment limit, one left
     on; the third sample has the time-released one disabled from the start."""
     loads = [thruster("t1", [1.5, 0.4, 0.3], [1.0, 0.3, -0.2], 900.0), thruster("t2", [0.8, -0.5, 0.6], [0, 0, 1], 400.0)]
-    forces = [bushing("timed", [0.0, 0.3, 0.0], {"at": 0.04}),
-              bushing("by_force", [0.0, -0.3, 0.0], {"force_limit": 150.0}),
-              bushing("by_moment", [0.0, 0.0, 0.3], {"moment_limit": 40.0}),
-              bushing("held", [0.0, 0.0, -0.3])]
+    forces = [damped("timed", [0.0, 0.3, 0.0], {"at": 0.04}),
+              damped("by_force", [0.0, -0.3, 0.0], {"force_limit": 150.0}),
+              damped("by_moment", [0.0, 0.0, 0.3], {"moment_limit": 40.0}),
+              damped("held", [0.0, 0.0, -0.3])]
     sc = validate(two_bodies([], forces + loads, t_end=0.12))
     model, params = compile_scenario(sc, {"forces.timed.enabled": np.array([1.0, 1.0, 0.0])}, 3)
     fast, ref = both(model, params)

@@ -223,9 +223,10 @@ def test_redundant_welds_share_the_load_and_warn():
     assert not one.warnings[0]
 
 
-def bushing(release: dict | None = None, k: float = 1.0e5, name: str = "bu") -> dict:
-    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0],
-            "stiffness": [k, k, k, 2e5, 2e5, 2e5], "damping": [0.0] * 6}
+def bushing(release: dict | None = None, name: str = "bu", location=(0.0, 0.0, 0.0),
+            stiffness=(1.0e5, 1.0e5, 1.0e5, 2e5, 2e5, 2e5), damping=(0.0,) * 6) -> dict:
+    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": list(location),
+            "stiffness": list(stiffness), "damping": list(damping)}
     return item if release is None else dict(item, release=release)
 
 
