@@ -1,16 +1,18 @@
 # One image for the three roles of docker-compose.yml: dask scheduler, dask worker, API.
+# Stage 1 builds the wheel from the checkout; stage 2 installs only that wheel, as a user would
+# (tests/test_install.py runs these two RUN commands the same way, without Docker).
+FROM python:3.11-slim AS build
+WORKDIR /src
+COPY . .
+RUN pip install --no-cache-dir build && python -m build --wheel --outdir /wheels .
+
 FROM python:3.11-slim
-WORKDIR /app
-COPY pyproject.toml README.md ./
-COPY core core
-COPY workers workers
-COPY service service
-COPY api api
-COPY examples examples
-RUN pip install --no-cache-dir . \
+COPY --from=build /wheels /wheels
+RUN pip install --no-cache-dir /wheels/*.whl && rm -rf /wheels \
  && useradd --create-home jettison \
  && mkdir -p /data && chown jettison /data
 USER jettison
+WORKDIR /home/jettison
 ENV JETTISON_DATA_DIR=/data \
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 EXPOSE 8000 8786

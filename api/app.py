@@ -10,7 +10,7 @@ from fastapi import Depends, FastAPI
 from api import errors
 from api.deps import BodyLimit, require_token
 from api.routers import campaigns, docs, health, scenarios
-from service.results import VERSION
+from core import __version__ as VERSION
 from service.runner import Runner
 from service.settings import Settings
 from service.store import Store

@@ -6,10 +6,10 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from scenario.problems import ScenarioError
+from scenario.validation import format_path
 from service.lifecycle import InvalidTransition
-from service.problems import ScenarioError
 from service.store import IdempotencyConflict, NotFound
-from service.validation import format_path
 
 
 class NotReady(Exception):

@@ -6,7 +6,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from service.campaign import TABLES
+from campaign.folder import TABLES
 from service.lifecycle import Status
 from service.store import Campaign
 

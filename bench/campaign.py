@@ -26,13 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
-import examples
+from campaign import driver
+from campaign.sampling import Design
 from core.simulate import simulate
-from service import campaign
-from service.cli import with_sampling
-from service.compile import compile_scenario
-from service.sampling import Design
-from service.validation import load
+from jettison import examples
+from jettison.cli import with_sampling
+from scenario.compile import compile_scenario
+from scenario.validation import load
 from workers.cluster import Executor, connect
 
 
@@ -54,7 +54,7 @@ def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float]]:
     try:
         client.run(lambda: None)                      # workers up and importing before the clock
         t = time.perf_counter()
-        campaign.run(sc, out, Executor(client), chunk_size=chunk_size)
+        driver.run(sc, out, Executor(client), chunk_size=chunk_size)
         rate = sc.sampling.samples / (time.perf_counter() - t)
         mem = list(client.run(lambda: __import__("resource").getrusage(0).ru_maxrss / 1024.0).values())
         return rate, mem

@@ -22,13 +22,13 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-import examples
 from core import events
 from core.bodies import initial_state
 from core.dynamics import Mode, point_separation, rhs
 from core.simulate import simulate
-from service.compile import compile_scenario
-from service.validation import load, load_document, validate
+from jettison import examples
+from scenario.compile import compile_scenario
+from scenario.validation import load, load_document, validate
 
 
 def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
@@ -42,7 +42,7 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
     t = 0.0
     release = params["joint_release_at"][0]
     while t < model.t_end - 1e-12:
-        nxt = min([model.t_end] + [r for r, e in zip(release, mode.joint_engaged[0]) if e and r > t + 1e-12])
+        nxt = min([model.t_end] + [r for r, e in zip(release, mode.joint_engaged[0], strict=True) if e and r > t + 1e-12])
 
         def f(tt, yy):
             return rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params, want_aux=False)[0].ravel()
@@ -60,7 +60,7 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
         y, t = sol.y[:, -1].reshape(N, 13).copy(), sol.t[-1]
         y[:, 6:10] /= np.linalg.norm(y[:, 6:10], axis=-1, keepdims=True)
         fired = np.zeros((1, lay.n), bool)
-        for e, te in zip(cols, sol.t_events):
+        for e, te in zip(cols, sol.t_events, strict=True):
             fired[0, e] = len(te) > 0
         events.apply(fired, mode, lay)
         if abs(t - nxt) < 1e-12:

@@ -29,8 +29,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 
-import examples
-from service.validation import load_document
+from jettison import examples
+from scenario.validation import load_document
 
 BIN = Path(sys.executable).parent
 TOKEN = "bench"
@@ -46,7 +46,7 @@ def start(data: Path, nice: int) -> tuple[list[subprocess.Popen], str]:
     sched = f"tcp://127.0.0.1:{free_port()}"
     procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", sched.rsplit(":", 1)[1],
                                "--no-dashboard"], stderr=subprocess.DEVNULL)]
-    for i in range(2):
+    for _ in range(2):
         procs.append(subprocess.Popen(["nice", "-n", str(nice), BIN / "dask", "worker", sched, "--nthreads", "1",
                                        "--no-dashboard"], stderr=subprocess.DEVNULL))
     port = free_port()

@@ -72,7 +72,7 @@ def relative_pose(kin: Kinematics, params, this: int, other: int) -> dict[str, n
     d_W = kin.r_W[:, this] - kin.r_W[:, other]
     d = np.einsum("bji,bj->bi", kin.R_WB[:, other], d_W) - (params["body_cg"][:, this] - params["body_cg"][:, other])
     ang = np.degrees(quat.to_euler321(quat.multiply(quat.conjugate(kin.q_WB[:, other]), kin.q_WB[:, this])))
-    return dict(zip(POSE_AXES, (d[:, 0], d[:, 1], d[:, 2], ang[:, 0], ang[:, 1], ang[:, 2])))
+    return dict(zip(POSE_AXES, (d[:, 0], d[:, 1], d[:, 2], ang[:, 0], ang[:, 1], ang[:, 2]), strict=True))
 
 
 def coefficients(kin: Kinematics, model: AeroModel, params, fs: FlightState) -> np.ndarray:
@@ -80,12 +80,11 @@ def coefficients(kin: Kinematics, model: AeroModel, params, fs: FlightState) -> 
     B, A = kin.r_W.shape[0], len(model.bodies)
     C = np.zeros((B, A, 6))
     for k, n in enumerate(model.bodies):
-        if model.free[k] is not None:
-            t = model.free[k]
+        if (t := model.free[k]) is not None:
             x = np.stack([fs[a][:, n] for a in t.axes], axis=-1)
             C[:, k] += params["aero_free_scale"][:, k, None] * params["aero_coef_scale"][:, k] * grid_interp(t.grids, t.values, x)
-        if model.interaction[k] is not None:
-            t, other = model.interaction[k], model.relative_to[k]
+        if (t := model.interaction[k]) is not None:
+            other = model.relative_to[k]
             pose = relative_pose(kin, params, n, other)
             x = np.stack([fs[a][:, other] if a in FLIGHT_AXES else pose[a] for a in t.axes], axis=-1)
             C[:, k] += params["aero_inter_scale"][:, k, None] * grid_interp(t.grids, t.values, x)

@@ -24,11 +24,11 @@ class Mode(NamedTuple):
     thruster_start: np.ndarray    # (B, T) s, inf while unknown
     thruster_on: np.ndarray       # (B, T) bool, set when the start time is reached
 
-    def take(self, idx: np.ndarray) -> "Mode":
+    def take(self, idx: np.ndarray) -> Mode:
         return Mode(*(m[idx] for m in self))
 
-    def put(self, idx: np.ndarray, other: "Mode") -> None:
-        for mine, theirs in zip(self, other):
+    def put(self, idx: np.ndarray, other: Mode) -> None:
+        for mine, theirs in zip(self, other, strict=True):
             mine[idx] = theirs
 
 
@@ -114,7 +114,8 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     dy[..., RATE] = np.einsum("bnji,bnj->bni", R, du[..., 3:])
     if not want_aux:
         return dy, None
-    return dy, Aux(*aux_joint, sp_ax.s, sp_law, pu_ax.s, bu_f, bu_m, bu_g, redundant)
+    # aux_joint holds Aux's leading joint fields, in order
+    return dy, Aux(*aux_joint, sp_ax.s, sp_law, pu_ax.s, bu_f, bu_m, bu_g, redundant)  # type: ignore[call-arg]
 
 
 def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np.ndarray,
@@ -127,7 +128,7 @@ def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np
         return (zeros,) * 6, np.zeros(B, bool)
     jr = joint_rows(kin, model, params)
     mask = (mode.joint_engaged[:, :, None] & static_row_mask(model)[None]).reshape(B, 6 * L)
-    lam = np.zeros((B, 6 * L))
+    lam: np.ndarray = np.zeros((B, 6 * L))
     redundant = np.zeros(B, bool)
     if mask.any():
         J = np.zeros((B, L, 6, N, 6))

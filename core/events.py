@@ -44,10 +44,10 @@ def layout(model: Model, n_kink: int) -> Layout:
     sizes = [len(model.spring_names), len(model.pusher_names), len(model.pusher_names) * n_kink]
     sizes += [model.n_joint] * 4 + [len(model.bushing_names)] * 2
     edges = np.concatenate(([0], np.cumsum(sizes)))
-    sl = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+    sl = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
     kink = np.zeros(int(edges[-1]), bool)
     kink[sl[2]] = True
-    return Layout(*sl, int(edges[-1]), kink)
+    return Layout(*sl, int(edges[-1]), kink)  # type: ignore[call-arg, arg-type]  # one slice per group
 
 
 def _agree(active: np.ndarray, margin: np.ndarray) -> np.ndarray:

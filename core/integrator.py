@@ -8,7 +8,7 @@ unit sphere after the step.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -84,7 +84,7 @@ class Model:
     # environment
     gravity: str                      # none | uniform | point_mass | j2
     # clearance
-    clearance: "ClearanceModel"
+    clearance: ClearanceModel
     # time
     t_end: float
     dt: float
@@ -137,6 +137,6 @@ class Params(dict):
     def batch(self) -> int:
         return int(next(iter(self.values())).shape[0])
 
-    def take(self, idx: np.ndarray) -> "Params":
+    def take(self, idx: np.ndarray) -> Params:
         """The parameter block of the samples ``idx`` (a batch of ``len(idx)``)."""
         return Params({k: v[idx] for k, v in self.items()})

@@ -10,6 +10,7 @@ failed; the rest of the batch goes on.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -108,7 +109,7 @@ class _Run:
         """The parameter block of the sorted sample indices ``idx``, uncopied for the whole batch."""
         return self.params if len(idx) == self.B else self.params.take(idx)
 
-    def absorb(self, rows: np.ndarray, sub: "_Run") -> None:
+    def absorb(self, rows: np.ndarray, sub: _Run) -> None:
         """Take the outcome of ``sub``, a run of the samples ``rows`` of this batch."""
         for name in fused.RUNNING + ("status", "redundant"):
             getattr(self, name)[rows] = getattr(sub, name)
@@ -124,14 +125,23 @@ class _Run:
         return k, aux, events.values(aux, mode, params, self.model, self.lay)
 
 
-def simulate(model: Model, params: Params, history_samples: np.ndarray | list = (),
+def _identity(a: np.ndarray) -> np.ndarray:
+    return a
+
+
+def _rows(idx: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """Selects the batch rows ``idx`` of an array (the samples still running)."""
+    return lambda a: a[idx]
+
+
+def simulate(model: Model, params: Params, history_samples: np.ndarray | Sequence[int] = (),
              engine: str = "auto") -> Result:
     """Integrate every sample of ``params`` from 0 to ``model.t_end``.
 
     Parameters
     ----------
     model : the static model.
-    params : the parameter block, batch ``B`` (see ``service.compile`` for its keys).
+    params : the parameter block, batch ``B`` (see ``scenario.compile`` for its keys).
     history_samples : batch positions whose history points are recorded.
     engine : ``numpy`` (the reference loop below), or ``numba`` (the compiled kernel of
         ``core.fused``); ``auto``, the default, is the kernel today (the name leaves the choice to
@@ -170,7 +180,7 @@ def _integrate(run: _Run) -> None:
     while active.any():
         idx = np.flatnonzero(active)
         full = len(idx) == B
-        sub = (lambda a: a) if full else (lambda a: a[idx])
+        sub = _identity if full else _rows(idx)
         p = run.params_of(idx)
         mode = run.mode if full else run.mode.take(idx)
         t0, y0, k0, ev0 = sub(run.t), sub(run.y), sub(k), sub(ev)
@@ -286,7 +296,7 @@ def _take_aux(aux: Aux, sel) -> Aux:
 def _put_aux(aux: Aux, mask: np.ndarray, new: Aux) -> Aux:
     """``aux`` with the rows under ``mask`` replaced by ``new`` (one row per True)."""
     out = []
-    for a, b in zip(aux, new):
+    for a, b in zip(aux, new, strict=True):
         a = a.copy()
         a[mask] = b
         out.append(a)
@@ -295,10 +305,10 @@ def _put_aux(aux: Aux, mask: np.ndarray, new: Aux) -> Aux:
 
 def _merge(best: tuple, mask: np.ndarray, new: tuple) -> tuple:
     out = []
-    for a, b in zip(best, new):
+    for a, b in zip(best, new, strict=True):
         if isinstance(a, Aux):
             out.append(Aux(*(np.where(mask.reshape((-1,) + (1,) * (x.ndim - 1)), y, x)
-                             for x, y in zip(a, b))))
+                             for x, y in zip(a, b, strict=True))))
         else:
             out.append(np.where(mask.reshape((-1,) + (1,) * (a.ndim - 1)), b, a))
     return tuple(out)

@@ -10,8 +10,8 @@ from typing import Any
 
 import httpx
 
-from service.campaign import TABLES
-from service.problems import Problem, ScenarioError
+from campaign.folder import TABLES
+from scenario.problems import Problem, ScenarioError
 
 DEFAULT_SERVER = "http://127.0.0.1:8000"
 FINISHED = {"succeeded", "failed", "cancelled"}
@@ -31,7 +31,7 @@ class Client:
     def close(self) -> None:
         self.http.close()
 
-    def __enter__(self) -> "Client":
+    def __enter__(self) -> Client:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -1,18 +1,21 @@
 """The campaign lifecycle as a pure transition function: (status, event) -> (status, actions).
 
-    queued  --start-->   running    actions: submit
+    queued  --start-->   running    Compute
     queued  --cancel-->  cancelled
-    running --succeed--> succeeded  actions: finalise
-    running --fail-->    failed
-    running --cancel-->  cancelled  actions: release
+    running --succeed--> succeeded  Release
+    running --fail-->    failed     Release
+    running --cancel-->  cancelled  Release
     running --requeue--> queued     (the service restarted under a running campaign)
 
-Finished states (succeeded, failed, cancelled) take no event. The runner does the I/O the
-actions name; this module does none.
+Finished states (succeeded, failed, cancelled) take no event. Actions are typed instructions
+that the runner carries out once the transition is committed (``service.runner.Runner.dispatch``,
+which raises ``TypeError`` on one it does not know, as distributed's worker state machine does);
+this module does no I/O.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import StrEnum
 
 
@@ -34,12 +37,28 @@ class Event(StrEnum):
 
 FINISHED = frozenset({Status.succeeded, Status.failed, Status.cancelled})
 
-_TABLE: dict[tuple[Status, Event], tuple[Status, tuple[str, ...]]] = {
-    (Status.queued, Event.start): (Status.running, ("submit",)),
+
+@dataclass(frozen=True)
+class Action:
+    """An instruction to the runner, for the campaign whose transition produced it."""
+
+
+@dataclass(frozen=True)
+class Compute(Action):
+    """Start computing the campaign's chunks (it now holds one of the runner's slots)."""
+
+
+@dataclass(frozen=True)
+class Release(Action):
+    """The campaign holds no more work: drop its outstanding chunks and free its slot."""
+
+
+_TABLE: dict[tuple[Status, Event], tuple[Status, tuple[Action, ...]]] = {
+    (Status.queued, Event.start): (Status.running, (Compute(),)),
     (Status.queued, Event.cancel): (Status.cancelled, ()),
-    (Status.running, Event.succeed): (Status.succeeded, ("finalise",)),
-    (Status.running, Event.fail): (Status.failed, ()),
-    (Status.running, Event.cancel): (Status.cancelled, ("release",)),
+    (Status.running, Event.succeed): (Status.succeeded, (Release(),)),
+    (Status.running, Event.fail): (Status.failed, (Release(),)),
+    (Status.running, Event.cancel): (Status.cancelled, (Release(),)),
     (Status.running, Event.requeue): (Status.queued, ()),
 }
 
@@ -52,7 +71,7 @@ class InvalidTransition(Exception):
         self.status, self.event = status, event
 
 
-def transition(status: Status | str, event: Event | str) -> tuple[Status, tuple[str, ...]]:
+def transition(status: Status | str, event: Event | str) -> tuple[Status, tuple[Action, ...]]:
     """The next status and the actions the runner must take, or :class:`InvalidTransition`."""
     status, event = Status(status), Event(event)
     try:

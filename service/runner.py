@@ -1,7 +1,7 @@
 """The runner: feeds queued campaigns to dask, records their chunks, finalises or fails them.
 
 A dispatcher thread starts queued campaigns (up to ``max_concurrent`` at once) in a thread pool;
-each runs :func:`service.campaign.run` into ``<data dir>/campaigns/<id>`` on the shared dask
+each runs :func:`campaign.driver.run` into ``<data dir>/campaigns/<id>`` on the shared dask
 client. On start, campaigns left ``running`` by a stopped or killed service are requeued; their
 chunks on disk are kept and only the missing ones are computed. Stopping the runner leaves
 running campaigns ``running`` in the database, so the next start resumes them.
@@ -15,11 +15,11 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from service import campaign
-from service.lifecycle import Event, InvalidTransition, Status
+from campaign import driver
+from scenario.validation import validate
+from service.lifecycle import Action, Compute, Event, InvalidTransition, Release, Status
 from service.settings import Settings
 from service.store import Store
-from service.validation import validate
 from workers.cluster import Executor
 
 log = logging.getLogger("jettison.runner")
@@ -33,7 +33,7 @@ class Runner:
     def __init__(self, store: Store, settings: Settings, client):
         self.store, self.settings, self.client = store, settings, client
         self._pool = ThreadPoolExecutor(settings.max_concurrent, thread_name_prefix="campaign")
-        self._active: set[str] = set()
+        self._active: dict[str, Executor] = {}    # the campaigns holding a slot, and their chunks
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stopping = threading.Event()
@@ -41,7 +41,7 @@ class Runner:
 
     def start(self) -> None:
         for c in self.store.with_status(Status.running):
-            self.store.apply(c.id, Event.requeue)
+            self.apply(c.id, Event.requeue)
             log.info("requeued campaign %s left running", c.id)
         self._thread.start()
 
@@ -55,6 +55,27 @@ class Runner:
         """Look for work now (a campaign was submitted or cancelled)."""
         self._wake.set()
 
+    def apply(self, cid: str, event: Event, **fields) -> None:
+        """Commit a lifecycle event of campaign ``cid``, then carry out the actions it returns."""
+        _, actions = self.store.apply(cid, event, **fields)
+        for action in actions:
+            self.dispatch(cid, action)
+
+    def dispatch(self, cid: str, action: Action) -> None:
+        match action:
+            case Compute():
+                with self._lock:
+                    self._active[cid] = Executor(self.client)
+                self._pool.submit(self._run, cid)
+            case Release():
+                with self._lock:
+                    executor = self._active.pop(cid, None)
+                if executor is not None:
+                    executor.cancel()
+                self._wake.set()
+            case _:
+                raise TypeError(f"the runner has no handler for action {action!r}")
+
     def _loop(self) -> None:
         while not self._stopping.is_set():
             for cid in self.store.deleted():
@@ -64,12 +85,9 @@ class Runner:
                 if c is None:
                     break
                 try:
-                    self.store.apply(c.id, Event.start)
+                    self.apply(c.id, Event.start)
                 except InvalidTransition:          # cancelled in between
                     continue
-                with self._lock:
-                    self._active.add(c.id)
-                self._pool.submit(self._run, c.id)
             self._wake.wait(0.5)
             self._wake.clear()
 
@@ -77,26 +95,27 @@ class Runner:
         return self._stopping.is_set() or self.store.get(cid, deleted=True).cancel_requested
 
     def _run(self, cid: str) -> None:
+        event, fields = Event.succeed, {}
         try:
             c = self.store.get(cid, deleted=True)
             sc = validate(c.request, self.settings.max_steps, self.settings.max_samples)
-            head = campaign.run(
-                sc, campaign_dir(self.settings, cid), Executor(self.client), chunk_size=self.settings.chunk_size,
+            fields["headline"] = driver.run(
+                sc, campaign_dir(self.settings, cid), self._active[cid], chunk_size=self.settings.chunk_size,
                 campaign_id=cid, should_stop=lambda: self._should_stop(cid),
                 on_progress=lambda p: self.store.progress(cid, p.done, p.failed),
                 on_chunk=lambda a, b, n_ok, n_failed: self.store.chunk_done(cid, a, b, n_ok, n_failed))
-            self.store.apply(cid, Event.succeed, headline=head)
-        except campaign.Cancelled:
-            if not self._stopping.is_set():
-                self.store.apply(cid, Event.cancel)
+        except driver.Cancelled:
+            event = Event.cancel
         except Exception as exc:                   # noqa: BLE001 - recorded on the campaign, not raised
             log.exception("campaign %s failed", cid)
-            if not self._stopping.is_set():
-                self.store.apply(cid, Event.fail, error=f"{type(exc).__name__}: {exc}")
-        finally:
-            with self._lock:
-                self._active.discard(cid)
-            self._wake.set()
+            event, fields = Event.fail, {"error": f"{type(exc).__name__}: {exc}"}
+        if self._stopping.is_set():                # left running: the next start resumes it
+            return
+        try:
+            self.apply(cid, event, **fields)
+        except Exception:
+            log.exception("campaign %s: recording %s failed", cid, event)
+            self.dispatch(cid, Release())
 
     def _remove(self, cid: str) -> None:
         with self._lock:

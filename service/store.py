@@ -19,7 +19,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from service.lifecycle import FINISHED, Event, Status, transition
+from service.lifecycle import FINISHED, Action, Event, Status, transition
 
 SCHEMA = """
 create table if not exists campaigns (
@@ -77,7 +77,7 @@ class Campaign:
     cancel_requested: bool
 
     @classmethod
-    def of(cls, row: sqlite3.Row) -> "Campaign":
+    def of(cls, row: sqlite3.Row) -> Campaign:
         return cls(row["id"], row["name"], Status(row["status"]), json.loads(row["request"]), row["request_sha256"],
                    row["total"], row["done"], row["failed"], row["created_at"], row["started_at"],
                    row["finished_at"], json.loads(row["headline"]) if row["headline"] else None, row["error"],
@@ -173,13 +173,13 @@ class Store:
             db.execute("commit")
         return [Campaign.of(r) for r in rows], total
 
-    def apply(self, cid: str, event: Event, **fields: Any) -> tuple[Campaign, tuple[str, ...]]:
+    def apply(self, cid: str, event: Event, **fields: Any) -> tuple[Campaign, tuple[Action, ...]]:
         """Move a campaign through the lifecycle, stamping its timings; returns it and the actions."""
         with self._tx() as db:
             actions = self._apply(db, cid, event, fields)
         return self.get(cid, deleted=True), actions
 
-    def _apply(self, db: sqlite3.Connection, cid: str, event: Event, fields: dict[str, Any]) -> tuple[str, ...]:
+    def _apply(self, db: sqlite3.Connection, cid: str, event: Event, fields: dict[str, Any]) -> tuple[Action, ...]:
         row = db.execute("select status from campaigns where id = ?", (cid,)).fetchone()
         if row is None:
             raise NotFound(f"no campaign {cid!r}")

@@ -7,8 +7,8 @@ import copy
 import numpy as np
 
 from core.simulate import Result, simulate
-from service.compile import compile_scenario
-from service.validation import validate
+from scenario.compile import compile_scenario
+from scenario.validation import validate
 
 
 def body(name: str, mass: float, cg: list[float], inertia: list[float], **extra) -> dict:

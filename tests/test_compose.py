@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from service.cli import parser
+from jettison.cli import parser
 from service.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,6 +41,4 @@ def test_commands_exist_and_environment_names_are_settings():
     names = {f"JETTISON_{k.upper()}" for k in Settings.model_fields}
     assert set(a["environment"]) <= names
     docker = (ROOT / "Dockerfile").read_text()
-    for folder in ("core", "workers", "service", "api", "examples"):
-        assert f"COPY {folder} {folder}" in docker
-    assert "pip install" in docker and "jettison" in docker.splitlines()[-1]
+    assert "jettison" in docker.splitlines()[-1]      # the image's install step: tests/test_install.py

@@ -14,7 +14,7 @@ from contextlib import contextmanager
 
 from distributed import Client, LocalCluster, as_completed
 
-from workers.chunk import Chunk, Plan, run_chunk
+from campaign.chunk import Chunk, Plan, run_chunk
 
 SCHEDULER_ENV = "JETTISON_SCHEDULER"
 

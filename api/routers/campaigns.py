@@ -8,12 +8,12 @@ from fastapi.responses import FileResponse
 from api.deps import RunnerDep, SettingsDep, StoreDep
 from api.errors import NotReady
 from api.schemas import Accepted, CampaignOut, CampaignPage, ErrorOut, campaign_out, links
-from service.campaign import TABLES
+from campaign.columns import scenario_meta
+from campaign.folder import TABLES
+from scenario.validation import validate
 from service.lifecycle import Status
-from service.results import scenario_meta
 from service.runner import campaign_dir
 from service.store import NotFound
-from service.validation import validate
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"])
 _ID = re.compile(r"[0-9a-f]{32}")
@@ -61,7 +61,7 @@ _REPORT_LOCK = threading.Lock()
 @router.get("/{cid}/report.html", response_class=FileResponse, responses=ERRORS)
 def report(cid: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
     """The self-contained HTML report of a succeeded campaign (drawn on first request, then kept)."""
-    from service.report import build       # matplotlib, only once a report is asked for
+    from campaign.report import build  # matplotlib, only once a report is asked for
     c = store.get(_checked(cid))
     if c.status is not Status.succeeded:
         raise NotReady(f"campaign {cid} is {c.status}; its report is drawn when it succeeds")

@@ -4,8 +4,8 @@ from fastapi import APIRouter, Body
 
 from api.deps import SettingsDep
 from api.schemas import ErrorOut, ValidationOut
-from service.scenario import Scenario
-from service.validation import validate
+from scenario.schema import Scenario
+from scenario.validation import validate
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 

@@ -9,37 +9,60 @@ constraint sets) run on the numpy path.
 from __future__ import annotations
 
 import hashlib
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numba.core import config as _numba_config
+
+HERE = Path(__file__).parent
+numba_config: Any = _numba_config     # its settings are module attributes made at import
 
 
-def _drop_stale_cache(here: Path = Path(__file__).parent) -> None:
-    """Numba keys a cached function on its own source file only, but ``stepper.run`` carries
-    the compiled code of every module here: an edit to ``forces.py`` alone would keep running
-    the old code. So the cache of this package is dropped whenever any of its sources changes
-    (an unwritable cache directory is numba's to handle: it then caches elsewhere)."""
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(here.glob("*.py")))).hexdigest()
-    cache = here / "__pycache__"
-    stamp = cache / "fused-sources.sha256"
+def cache_dir(sources: Path = HERE) -> Path:
+    """Where the kernel's compiled code is cached: under numba's ``NUMBA_CACHE_DIR`` when it is set,
+    else the user's cache folder (``$XDG_CACHE_HOME``, else ``~/.cache``), never beside the sources
+    (an installed package may be read-only, or owned by another user).
+
+    Numba keys a cached function on its own source file only, but ``stepper.run`` carries the
+    compiled code of every module here: an edit to ``forces.py`` alone would keep running the old
+    code. So the folder is named for the digest of all the package's sources, and code compiled
+    from other sources is never found (nothing is deleted, nothing is written into the package).
+    """
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(sources.glob("*.py")))).hexdigest()[:16]
+    if numba_config.CACHE_DIR:
+        folder = Path(numba_config.CACHE_DIR) / f"jettison-kernel-{digest}"
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        folder = Path(base) / "jettison" / f"kernel-{digest}"
     try:
-        if stamp.read_text() == digest:
-            return
+        folder.mkdir(parents=True, exist_ok=True)
+        if os.access(folder, os.W_OK | os.X_OK):
+            return folder
     except OSError:
         pass
+    return Path(tempfile.gettempdir()) / f"jettison-{os.getuid()}" / f"kernel-{digest}"
+
+
+@contextmanager
+def _caching_in(folder: Path) -> Iterator[None]:
+    """Functions decorated inside the block cache in ``folder`` (numba fixes a function's cache
+    location when it is decorated); numba's setting for everything else is left as it was."""
+    saved = numba_config.CACHE_DIR
+    numba_config.CACHE_DIR = str(folder)
     try:
-        for f in cache.glob("*.nb[ic]"):
-            f.unlink(missing_ok=True)
-        cache.mkdir(exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:
-        pass
+        yield
+    finally:
+        numba_config.CACHE_DIR = saved
 
 
-_drop_stale_cache()
-
-from core.fused import layout, stepper  # noqa: E402  (after the cache check)
-from core.fused.indexing import compiled  # noqa: E402
+with _caching_in(cache_dir()):
+    from core.fused import layout, stepper
+    from core.fused.indexing import compiled
 from core.model import Model, Params  # noqa: E402
 
 __all__ = ["RUNNING", "integrate"]

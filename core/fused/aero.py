@@ -10,11 +10,37 @@ import math
 
 from numba import njit
 
-from core.atmosphere import G0, GAMMA, R0, R_AIR, _H, _L, _P, _T
+from core.atmosphere import _H, _L, _P, _T, G0, GAMMA, R0, R_AIR
 from core.fused.layout import (
-    ATM, N_AERO, N_BODY, P_AE_ALT0, P_AE_AREA, P_AE_CSCALE, P_AE_FSCALE, P_AE_ISCALE, P_AE_LEN, P_AE_POINT, P_AE_RE,
-    P_AE_UP, P_ATM_A, P_ATM_RHO, P_CG, RADIAL, S_AE_BODY, S_AE_FREE, S_AE_INTER, S_AE_REL, S_TB, W_F, W_FS, W_IW,
-    W_IX, W_R, W_T, W_TAB, W_AC,
+    ATM,
+    N_AERO,
+    N_BODY,
+    P_AE_ALT0,
+    P_AE_AREA,
+    P_AE_CSCALE,
+    P_AE_FSCALE,
+    P_AE_ISCALE,
+    P_AE_LEN,
+    P_AE_POINT,
+    P_AE_RE,
+    P_AE_UP,
+    P_ATM_A,
+    P_ATM_RHO,
+    P_CG,
+    RADIAL,
+    S_AE_BODY,
+    S_AE_FREE,
+    S_AE_INTER,
+    S_AE_REL,
+    S_TB,
+    W_AC,
+    W_F,
+    W_FS,
+    W_IW,
+    W_IX,
+    W_R,
+    W_T,
+    W_TAB,
 )
 from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_quaternion, sub
 

@@ -13,8 +13,8 @@ it after. A numba without that hook compiles as usual: slower, the same results.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Iterator
 
 from numba import typeof
 from numba.core import types

@@ -62,7 +62,9 @@ def _tables(model: Model) -> tuple[list, list, np.ndarray]:
     """The aero tables of ``model``: per aero body its free and interaction table number (-1:
     none), the descriptor of each table (axis count, values offset, then code, length and grid
     offset per axis; offsets into the table block) and the table block (grids, C-order values)."""
-    ids, desc, block = [], [], []
+    ids: list[list[int]] = []
+    desc: list[list[int]] = []
+    block: list[np.ndarray] = []
     size = 0
     for tables in (model.aero.free, model.aero.interaction) if model.aero else ():
         col = []
@@ -71,7 +73,7 @@ def _tables(model: Model) -> tuple[list, list, np.ndarray]:
                 col.append(-1)
                 continue
             d = [len(t.axes), 0]
-            for name, grid in zip(t.axes, t.grids):
+            for name, grid in zip(t.axes, t.grids, strict=True):
                 d += [AXES.index(name), len(grid), size]
                 block.append(grid)
                 size += len(grid)

@@ -8,14 +8,15 @@ array; a 3x3 matrix at address i is row-major.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from numba import njit
 
 # No reference counting inside the kernel (``_nrt=False``): its functions only read and write
 # buffers that ``stepper.run`` allocates and holds, and the atomic counter updates on every array
 # passed were measured at more than half of the kernel's time.
-JIT = dict(cache=True, nogil=True, error_model="numpy", _nrt=False)
-ALLOCATING = dict(cache=True, nogil=True, error_model="numpy")
+JIT: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy", _nrt=False)
+ALLOCATING: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy")
 SMALL = dict(JIT, inline="always")
 
 

@@ -15,11 +15,11 @@ import httpx
 import pyarrow.parquet as pq
 import pytest
 
+from campaign.chunk import Plan, run_chunk
+from scenario.validation import validate
 from service.client import Client
-from service.validation import validate
 from tests.helpers import kickoff_campaign
 from tests.workers.test_cluster import BIN, cluster, free_port  # noqa: F401 - the cluster fixture
-from workers.chunk import Plan, run_chunk
 
 TOKEN = "e2e-token"
 

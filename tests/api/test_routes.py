@@ -8,12 +8,12 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
+from campaign.chunk import Plan, run_chunk
+from scenario.validation import validate
 from service.settings import Settings
 from tests.api.conftest import http, served
-from service.validation import validate
 from tests.helpers import kickoff_campaign
-from tests.service.test_validation import BASE, CASES
-from workers.chunk import Plan, run_chunk
+from tests.scenario.test_validation import BASE, CASES
 
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -152,7 +152,7 @@ def test_cli_client_submits_watches_downloads_and_cancels(api, tmp_path, capsys,
 
     import yaml
 
-    from service.cli import main
+    from jettison.cli import main
     url = str(api.base_url)
     path = tmp_path / "k.yaml"
     path.write_text(yaml.safe_dump(kickoff_campaign(samples=40, t_end=0.05)))

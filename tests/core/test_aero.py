@@ -11,8 +11,8 @@ from core.atmosphere import us1976
 from core.bodies import initial_state, kinematics
 from core.dynamics import Mode, rhs
 from core.tables import grid_interp
-from service.compile import compile_scenario
-from service.validation import ScenarioError, validate
+from scenario.compile import compile_scenario
+from scenario.validation import ScenarioError, validate
 from tests.helpers import history_states, run, two_bodies
 
 # U.S. Standard Atmosphere 1976 (NOAA-S/T 76-1562), geometric altitude: T (K), p (Pa), rho (kg/m^3), a (m/s)

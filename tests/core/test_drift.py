@@ -6,10 +6,10 @@ Both runs share one batch (eta is a per-sample parameter).
 
 import numpy as np
 
-import examples
 from core.simulate import simulate
-from service.compile import compile_scenario
-from service.validation import load
+from jettison import examples
+from scenario.compile import compile_scenario
+from scenario.validation import load
 
 
 def test_composite_orbit_drift_with_and_without_baumgarte():

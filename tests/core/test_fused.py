@@ -9,14 +9,19 @@ these by orders of magnitude more. The physics itself is checked on the numpy pa
 (``test_physics``, ``test_drift``): agreement here carries it over to the kernel.
 """
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-import examples
+from campaign.sampling import Design
 from core.simulate import simulate
-from service.compile import compile_scenario
-from service.sampling import Design
-from service.validation import load, validate
+from jettison import examples
+from scenario.compile import compile_scenario
+from scenario.validation import load, validate
 from tests.core.test_physics import FREEDOM_CASES, WELD, bushing, thruster
 from tests.helpers import two_bodies
 
@@ -210,7 +215,7 @@ def test_aero_tables_in_every_atmosphere(environment):
     doc = two_bodies([dict(WELD, release={"at": 0.02})],
                      [{"name": "p", "type": "pusher", "bodies": ["a", "b"], "attach": [0, 0, 0], "direction": [1, 0, 0],
                        "force_vs_extension": {"extension": [0, 0.2], "force": [3e4, 1e4]}, "stroke": 0.2}], t_end=0.15)
-    for body, area in zip(doc["bodies"], (2.0, 1.2)):
+    for body, area in zip(doc["bodies"], (2.0, 1.2), strict=True):
         body["aero"] = {"reference": {"area": area, "length": 3.0, "moment_point": [0.3, 0.0, 0.05]},
                         "free": {**free, **grid_table(rng, free["axes"])}}
     doc["bodies"][1]["aero"]["interaction"] = {"relative_to": "a", **grid_table(rng, inter)}
@@ -255,22 +260,35 @@ def test_bushings_released_by_time_force_and_moment():
     assert (fast.joint_force_max[:, 1] <= 150.0 * (1 + 1e-9)).all()
 
 
-def test_cache_is_dropped_when_any_kernel_source_changes(tmp_path):
-    """numba checks only a function's own file; the package check covers its siblings."""
-    from core.fused import _drop_stale_cache
+def test_cache_folder_changes_when_any_kernel_source_changes(tmp_path):
+    """numba checks only a function's own file; the folder's digest covers its siblings."""
+    from core.fused import cache_dir
     (tmp_path / "forces.py").write_text("x = 1\n")
     (tmp_path / "stepper.py").write_text("y = 2\n")
-    cache = tmp_path / "__pycache__"
-    cache.mkdir()
-    (cache / "stepper.run-1.py311.nbi").write_text("old")
-    _drop_stale_cache(tmp_path)
-    assert not (cache / "stepper.run-1.py311.nbi").exists()
-    (cache / "stepper.run-1.py311.nbi").write_text("new")
-    _drop_stale_cache(tmp_path)                      # sources unchanged: the cache stays
-    assert (cache / "stepper.run-1.py311.nbi").exists()
+    first = cache_dir(tmp_path)
+    assert cache_dir(tmp_path) == first                     # sources unchanged: the same cache
     (tmp_path / "forces.py").write_text("x = 3\n")
-    _drop_stale_cache(tmp_path)                      # a sibling changed: dropped again
-    assert not (cache / "stepper.run-1.py311.nbi").exists()
+    assert cache_dir(tmp_path) != first                     # a sibling changed: another folder
+    assert tmp_path not in cache_dir(tmp_path).parents      # never beside the sources
+
+
+@pytest.mark.parametrize("variable", ["NUMBA_CACHE_DIR", "XDG_CACHE_HOME"])
+def test_kernel_caches_where_numba_users_expect(tmp_path, variable):
+    """``NUMBA_CACHE_DIR`` when set, else the user's cache folder; numba's own setting is kept
+    for other code, and nothing is written into the package."""
+    import core.fused
+    package = Path(core.fused.__file__).parent
+    before = sorted(f for f in package.rglob("*") if f.suffix != ".pyc")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env[variable] = str(tmp_path)
+    code = ("import core.fused as f; from numba.core import config; from core.fused import stepper;"
+            "print(stepper.run._cache._cache_path); print(repr(config.CACHE_DIR))")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    path, setting = out.splitlines()
+    expected = core.fused.cache_dir().name.replace("kernel-", "jettison-kernel-" if variable == "NUMBA_CACHE_DIR" else "kernel-")
+    assert Path(path).is_relative_to(tmp_path) and expected in Path(path).parts
+    assert setting == (repr(str(tmp_path)) if variable == "NUMBA_CACHE_DIR" else "''")
+    assert sorted(f for f in package.rglob("*") if f.suffix != ".pyc") == before
 
 
 def test_plain_indices_hold_only_while_compiling_inside_the_block():
@@ -278,6 +296,7 @@ def test_plain_indices_hold_only_while_compiling_inside_the_block():
     off (the buffer's first), its last element when numba wraps. Only functions compiled inside
     ``plain_indices`` read the former; the hook is back after the block, even after an error."""
     from numba import njit
+
     from core.fused.indexing import compiled, plain_indices
 
     def minus_one(a):

@@ -4,15 +4,17 @@ import itertools
 
 import pytest
 
-from service.lifecycle import FINISHED, Event, InvalidTransition, Status, transition
+from service.lifecycle import FINISHED, Action, Compute, Event, InvalidTransition, Release, Status, transition
+from service.runner import Runner
+from service.settings import Settings
 from service.store import IdempotencyConflict, NotFound, Store
 
 ALLOWED = {
-    (Status.queued, Event.start): (Status.running, ("submit",)),
+    (Status.queued, Event.start): (Status.running, (Compute(),)),
     (Status.queued, Event.cancel): (Status.cancelled, ()),
-    (Status.running, Event.succeed): (Status.succeeded, ("finalise",)),
-    (Status.running, Event.fail): (Status.failed, ()),
-    (Status.running, Event.cancel): (Status.cancelled, ("release",)),
+    (Status.running, Event.succeed): (Status.succeeded, (Release(),)),
+    (Status.running, Event.fail): (Status.failed, (Release(),)),
+    (Status.running, Event.cancel): (Status.cancelled, (Release(),)),
     (Status.running, Event.requeue): (Status.queued, ()),
 }
 
@@ -42,7 +44,7 @@ def test_store_applies_the_lifecycle_and_survives_reopening(tmp_path):
     with pytest.raises(IdempotencyConflict):
         store.create("x", {"name": "y"}, "sha2", 10, idempotency_key="key")
     started, actions = store.apply(c.id, Event.start)
-    assert started.status is Status.running and started.started_at and actions == ("submit",)
+    assert started.status is Status.running and started.started_at and actions == (Compute(),)
     store.chunk_done(c.id, 0, 5, 4, 1)
     store.progress(c.id, 5, 1)
     store.close()
@@ -68,3 +70,31 @@ def test_cancel_is_immediate_when_queued_and_requested_when_running(tmp_path):
     assert running.status is Status.running and running.cancel_requested
     with pytest.raises(InvalidTransition):
         store.cancel(a.id)
+
+
+class _Chunks:
+    """The one method of ``workers.cluster.Executor`` that Release calls, counted."""
+
+    def __init__(self):
+        self.cancelled = 0
+
+    def cancel(self):
+        self.cancelled += 1
+
+
+def test_runner_dispatches_every_action_the_lifecycle_returns_and_refuses_others(tmp_path):
+    runner = Runner(Store(tmp_path / "db.sqlite"), Settings(data_dir=tmp_path), client=None)
+    returned = {type(a) for _, actions in ALLOWED.values() for a in actions}
+    assert returned == {Compute, Release}      # each has a case in Runner.dispatch, exercised below
+    chunks = runner._active["c1"] = _Chunks()
+    runner.dispatch("c1", Release())
+    assert chunks.cancelled == 1 and "c1" not in runner._active
+    runner.dispatch("c1", Release())           # released twice: nothing left to cancel
+    assert chunks.cancelled == 1
+
+    class Unknown(Action):
+        pass
+
+    with pytest.raises(TypeError, match=r"no handler for action .*Unknown\(\)"):
+        runner.dispatch("c1", Unknown())
+    runner._pool.shutdown()

@@ -13,9 +13,9 @@ import pytest
 import yaml
 from distributed import Client
 
-from service.validation import validate
+from campaign.chunk import Plan, run_chunk
+from scenario.validation import validate
 from tests.helpers import kickoff_campaign
-from workers.chunk import Plan, run_chunk
 
 BIN = Path(sys.executable).parent
 

@@ -1,0 +1,169 @@
+"""The final tables of a campaign, built from its chunk files (SPEC 8).
+
+``inputs`` and ``samples`` are streamed chunk by chunk into one file each, in sample order;
+``summary``, ``probabilities`` and ``sensitivity`` then read those files a few columns at a time,
+so memory grows with the columns of one metric, not with the whole table.
+
+Statistics are over the samples with status ``ok`` (sample 0, the nominal, included): ``n``
+counts those with a finite value of the metric, ``n_failed`` the failed samples.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from campaign import parquet
+from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, describe, ranks, spearman
+from scenario.schema import Scenario
+
+
+def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str]) -> Path:
+    """Stream the chunk files ``parts`` (in order) into ``target``, their schema with ``meta`` added."""
+    schema = pq.read_schema(parts[0])
+    schema = schema.with_metadata({**schema.metadata, **{k.encode(): v.encode() for k, v in meta.items()}})
+    tmp = target.with_name(f".{target.name}.tmp")
+    with pq.ParquetWriter(tmp, schema) as writer:
+        for p in parts:
+            writer.write_table(pq.read_table(p).cast(schema))
+    tmp.replace(target)
+    return target
+
+
+def units_of(path: Path) -> dict[str, str]:
+    return json.loads(pq.read_schema(path).metadata[b"units"])
+
+
+def metric_names(samples: Path) -> list[str]:
+    """The numeric metric columns of a samples file."""
+    schema = pq.read_schema(samples)
+    return [f.name for f in schema if f.name != "sample" and pa.types.is_floating(f.type)]
+
+
+def _ok(samples: Path) -> np.ndarray:
+    return status_ok(pq.read_table(samples, columns=["status"]).column(0))
+
+
+def status_ok(status: pa.ChunkedArray) -> np.ndarray:
+    """``(n,)`` True where a samples table's ``status`` column says ``ok``."""
+    return pc.equal(status, "ok").to_numpy(zero_copy_only=False)
+
+
+def _column(path: Path, name: str) -> np.ndarray:
+    return pq.read_table(path, columns=[name]).column(0).to_numpy(zero_copy_only=False).astype(float)
+
+
+def summary(samples: Path) -> tuple[dict[str, list], dict[str, str]]:
+    ok = _ok(samples)
+    units = units_of(samples)
+    rows: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
+    for m in metric_names(samples):
+        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": int((~ok).sum()),
+                 **describe(_column(samples, m)[ok])}
+        for c in SUMMARY_COLUMNS:
+            rows[c].append(stats[c])
+    out_units = {c: "" for c in SUMMARY_COLUMNS}
+    return rows, out_units
+
+
+def events(sc: Scenario, samples: Path) -> dict[str, np.ndarray]:
+    """Event name -> ``(n_ok,)`` bool occurrence over the ok samples."""
+    ok = _ok(samples)
+    names = pq.read_schema(samples).names
+    limit = sc.criteria.min_clearance
+    out = {"recontact": _column(samples, "clearance_min")[ok] < limit}
+    for n in names:
+        if n.startswith("clearance_min.") and n != "clearance_min":
+            out[f"recontact.{n.split('.', 1)[1]}"] = _column(samples, n)[ok] < limit
+    for joint, force in sc.criteria.joint_force_limit.items():
+        col = f"joint_force_max.{joint}"
+        if col in names:
+            out[f"overload.{joint}"] = _column(samples, col)[ok] > force
+    return out
+
+
+def probabilities(sc: Scenario, samples: Path) -> tuple[dict[str, list], dict[str, str]]:
+    rows: dict[str, list] = {c: [] for c in ("event", "k", "n", "p", "ci_low", "ci_high")}
+    for name, hit in events(sc, samples).items():
+        k, n = int(hit.sum()), len(hit)
+        lo, hi = clopper_pearson(k, n)
+        for c, v in zip(rows, (name, k, n, k / n if n else np.nan, float(lo), float(hi)), strict=True):
+            rows[c].append(v)
+    return rows, {c: "" for c in rows}
+
+
+def sensitivity(inputs: Path, samples: Path) -> tuple[dict[str, list], dict[str, str]]:
+    ok = _ok(samples)
+    targets = [n for n in pq.read_schema(inputs).names if n != "sample"]
+    x = {t: _column(inputs, t)[ok] for t in targets}
+    base = {t: ranks(v) for t, v in x.items()}
+    rows: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
+    for m in metric_names(samples):
+        y = _column(samples, m)[ok]
+        keep = np.isfinite(y)
+        if keep.sum() < 3:
+            rho = np.full(len(targets), np.nan)
+        else:
+            ry = ranks(y[keep])
+            rho = np.array([spearman(base[t] if keep.all() else ranks(x[t][keep]), ry) for t in targets])
+        for t, r, a in zip(targets, rho, abs_ranks(rho), strict=True):
+            rows["metric"].append(m)
+            rows["input"].append(t)
+            rows["spearman"].append(r)
+            rows["abs_rank"].append(int(a))
+    return rows, {c: "" for c in rows}
+
+
+def _event(row: dict) -> dict[str, Any]:
+    return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high")}
+
+
+def fmt(v) -> str:
+    """How headline numbers are written (4 significant digits, n/a for missing)."""
+    if v is None or (isinstance(v, float) and v != v):
+        return "n/a"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def headline(sc: Scenario, out: Path) -> dict[str, Any]:
+    """The figures a user asks first, read from the finished tables."""
+    summ = pq.read_table(out / "summary.parquet").to_pylist()
+    probs = {r["event"]: r for r in pq.read_table(out / "probabilities.parquet").to_pylist()}
+    sens = pq.read_table(out / "sensitivity.parquet").to_pylist()
+    by_metric = {r["metric"]: r for r in summ}
+    cmin = by_metric.get("clearance_min", {})
+    loads = {}
+    for r in summ:
+        for k in ("joint_force_max", "joint_moment_max"):
+            if r["metric"].startswith(k + "."):
+                loads.setdefault(r["metric"].split(".", 1)[1], {})[k.replace("_max", "_p99_865")] = r["p99_865"]
+    top = sorted((r for r in sens if r["metric"] == "clearance_min" and r["spearman"] == r["spearman"]),
+                 key=lambda r: r["abs_rank"])[:5]
+    n_total = pq.read_metadata(out / "samples.parquet").num_rows
+    return {
+        "samples": n_total,
+        "failed": int(cmin.get("n_failed", 0) or 0),
+        "recontact": _event(probs.get("recontact", {})),
+        "clearance_min": {"p0_135": cmin.get("p0_135"), "p50": cmin.get("p50"), "min": cmin.get("min")},
+        "joint_loads_3sigma": loads,
+        "overload": {e.split(".", 1)[1]: _event(r) for e, r in probs.items() if e.startswith("overload.")},
+        "sensitivity": [{"input": r["input"], "spearman": r["spearman"]} for r in top],
+    }
+
+
+def write_statistics(sc: Scenario, out: Path, meta: dict[str, str]) -> None:
+    """``summary``, ``probabilities`` and ``sensitivity`` from ``inputs`` and ``samples``."""
+    inputs, samples = out / "inputs.parquet", out / "samples.parquet"
+    for name, (cols, units) in (("summary", summary(samples)), ("probabilities", probabilities(sc, samples)),
+                                ("sensitivity", sensitivity(inputs, samples))):
+        types = {"n": pa.int64(), "n_failed": pa.int64(), "k": pa.int64(), "abs_rank": pa.int64(),
+                 "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string()}
+        parquet.write(out / f"{name}.parquet", parquet.table(cols, units, meta,
+                                                             {c: t for c, t in types.items() if c in cols}))

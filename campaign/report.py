@@ -1,0 +1,149 @@
+"""A campaign report: PNG figures and one self-contained ``report.html`` (figures inlined).
+
+``build(DIR)`` reads the tables of a finished campaign folder, writes ``DIR/report/*.png`` and
+``DIR/report.html``. Everything shown comes from those tables and the scenario in their metadata.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+from matplotlib.figure import Figure  # the object API renders with Agg; no pyplot, no global backend
+
+from campaign import figures
+from campaign.assemble import fmt, headline
+from scenario.schema import Scenario
+from scenario.validation import validate
+
+
+def scenario_of(path: Path) -> tuple[Scenario, dict[str, str]]:
+    meta = {k.decode(): v.decode() for k, v in pq.read_schema(path).metadata.items() if k != b"units"}
+    return validate(json.loads(meta["scenario"])), meta
+
+
+def _png(fig: Figure, path: Path) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    path.write_bytes(buf.getvalue())
+    return buf.getvalue()
+
+
+def history_figures(sc: Scenario, hist: pd.DataFrame, samples: pd.DataFrame) -> dict[str, Figure]:
+    """One time-history figure per joint: its body B relative to its body A."""
+    out = {}
+    pairs = [c.name for c in sc.clearance]
+    for j in sc.joints:
+        col = f"joint_release_time.{j.name}"
+        releases = {int(s): [t] for s, t in zip(samples["sample"], samples[col], strict=True) if t == t} if col in samples else {}
+        out[f"histories_{j.name}"] = figures.histories(hist, j.bodies[0], j.bodies[1], j.name, releases, pairs,
+                                                       sc.criteria.min_clearance)
+    return out
+
+
+def plot_histories(out: Path) -> list[Path]:
+    """The time-history figures of a ``jettison simulate`` folder (``DIR/histories_<joint>.png``)."""
+    sc, _ = scenario_of(out / "samples.parquet")
+    made = history_figures(sc, pd.read_parquet(out / "histories.parquet"), pd.read_parquet(out / "samples.parquet"))
+    paths = []
+    for name, fig in made.items():
+        _png(fig, out / f"{name}.png")
+        paths.append(out / f"{name}.png")
+    return paths
+
+
+def campaign_figures(sc: Scenario, out: Path) -> dict[str, Figure]:
+    samples = pd.read_parquet(out / "samples.parquet")
+    inputs = pd.read_parquet(out / "inputs.parquet")
+    sens = pd.read_parquet(out / "sensitivity.parquet")
+    ok = samples.status == "ok"
+    figs: dict[str, Figure] = {}
+    for c in sc.clearance:
+        figs[f"clearance_{c.name}"] = figures.clearance(samples.loc[ok, f"clearance_min.{c.name}"].to_numpy(),
+                                                        sc.criteria.min_clearance, c.name)
+    for j in sc.joints:
+        mlimit = j.release.moment_limit if j.release else None
+        figs[f"loads_{j.name}"] = figures.joint_loads(samples.loc[ok, f"joint_force_max.{j.name}"].to_numpy(),
+                                                      samples.loc[ok, f"joint_moment_max.{j.name}"].to_numpy(), j.name,
+                                                      sc.criteria.joint_force_limit.get(j.name), mlimit)
+    if len(sens):
+        for metric in ["clearance_min"] + [f"{k}.{j.name}" for j in sc.joints for k in ("joint_force_max", "joint_moment_max")]:
+            if (sens.metric == metric).any():
+                figs[f"sensitivity_{metric}"] = figures.tornado(sens, metric)
+        drivers = sens[(sens.metric == "clearance_min") & sens.spearman.notna()].nsmallest(2, "abs_rank").input.tolist()
+        if drivers:
+            figs["clearance_vs_inputs"] = figures.scatter(inputs, samples, drivers, sc.criteria.min_clearance)
+    figs.update(history_figures(sc, pd.read_parquet(out / "histories.parquet"), samples))
+    return figs
+
+
+def _event_text(e: dict) -> str:
+    return f"{fmt(e['p'])} ({e['k']}/{e['n']}), 95% CI [{fmt(e['ci_low'])}, {fmt(e['ci_high'])}]"
+
+
+def headline_rows(sc: Scenario, head: dict) -> list[tuple[str, str]]:
+    """(label, value) rows of the report's headline table, from :func:`campaign.assemble.headline`."""
+    rows = [("samples", str(head["samples"])), ("failed samples", str(head["failed"]))]
+    if head["recontact"]["n"] is not None:
+        rows.append((f"P(recontact), clearance < {sc.criteria.min_clearance:g} m", _event_text(head["recontact"])))
+    c = head["clearance_min"]
+    rows.append(("minimum clearance p0.135 / p50 [m]", f"{fmt(c['p0_135'])} / {fmt(c['p50'])}"))
+    for j in sc.joints:
+        loads = head["joint_loads_3sigma"].get(j.name, {})
+        limit = sc.criteria.joint_force_limit.get(j.name)
+        if "joint_force_p99_865" in loads:
+            rows.append((f"3-sigma (p99.865) force {j.name} [N]",
+                         fmt(loads["joint_force_p99_865"]) + (f" (limit {limit:g})" if limit else "")))
+        if "joint_moment_p99_865" in loads:
+            rows.append((f"3-sigma (p99.865) moment {j.name} [N m]", fmt(loads["joint_moment_p99_865"])))
+        if j.name in head["overload"]:
+            rows.append((f"P(overload {j.name})", _event_text(head["overload"][j.name])))
+    return rows
+
+
+def _table(rows, header=None) -> str:
+    head = "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>" if header else ""
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
+    return f"<table>{head}{body}</table>"
+
+
+def build(out: str | Path) -> Path:
+    """Write ``out/report/*.png`` and ``out/report.html`` for the campaign folder ``out``."""
+    out = Path(out)
+    sc, meta = scenario_of(out / "samples.parquet")
+    folder = out / "report"
+    folder.mkdir(exist_ok=True)
+    sections = []
+    for name, fig in campaign_figures(sc, out).items():
+        data = base64.b64encode(_png(fig, folder / f"{name}.png")).decode()
+        sections.append(f'<figure id="{html.escape(name)}"><img alt="{html.escape(name)}" '
+                        f'src="data:image/png;base64,{data}"><figcaption>{html.escape(name)}</figcaption></figure>')
+    disp = [(d.target, d.distribution, ", ".join(f"{k}={v}" for k, v in d.model_dump(exclude={"target", "distribution"}).items()
+                                                if v is not None)) for d in sc.dispersions]
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>Jettison report: {html.escape(sc.name)}</title>
+<style>body{{font-family:sans-serif;max-width:1500px;margin:auto;padding:1em}}table{{border-collapse:collapse;margin:1em 0}}
+td,th{{border:1px solid #bbb;padding:3px 8px;text-align:left}}img{{max-width:100%}}figure{{margin:1.5em 0}}</style>
+</head><body>
+<h1>Separation campaign: {html.escape(sc.name)}</h1>
+<h2>Headline</h2>
+{_table(headline_rows(sc, headline(sc, out)))}
+<h2>Figures</h2>
+{''.join(sections)}
+<h2>Scenario</h2>
+{_table([("name", sc.name), ("campaign", meta.get("campaign_id", "")), ("scenario sha256", meta.get("scenario_sha256", "")),
+         ("software version", meta.get("version", "")), ("sampling", f"{sc.sampling.method}, seed {sc.sampling.seed}")])}
+<h3>Dispersions</h3>
+{_table(disp, ("target", "distribution", "parameters"))}
+</body></html>
+"""
+    target = out / "report.html"
+    tmp = target.with_name(".report.html.tmp")
+    tmp.write_text(page)
+    tmp.replace(target)
+    return target

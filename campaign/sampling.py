@@ -1,0 +1,154 @@
+"""The dispersed inputs of any sample of a campaign (SPEC 7).
+
+The inputs of sample ``i`` depend only on the scenario, the seed, the method and ``i`` (for
+``lhs`` also on the sample count), never on which chunk or worker computes them:
+
+1. a point ``u`` of the unit cube ``(0, 1)^D``, one coordinate per dispersion, in the order the
+   scenario lists them:
+   - ``random``: ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,))).random(D)``;
+   - ``sobol``: point ``i - 1`` of a scrambled Sobol' sequence (``scipy.stats.qmc.Sobol``,
+     scrambling seeded by ``SeedSequence(seed, spawn_key=(SOBOL_KEY,))``), reached by
+     ``fast_forward``, so the first ``2^m`` dispersed samples are a balanced set;
+   - ``lhs``: samples ``1 .. n - 1`` are a Latin hypercube of ``n - 1`` strata: coordinate ``d``
+     of sample ``i`` is ``(perm_d[i - 1] + v) / (n - 1)`` with one permutation per dimension
+     (seeded by ``SeedSequence(seed, spawn_key=(LHS_KEY, d))``) and ``v`` the sample's
+     ``random`` draw. Extending an lhs campaign changes its strata, hence its inputs.
+2. correlations: ``z = Phi^-1(u)`` is multiplied by the Cholesky factor of the correlation
+   matrix and mapped back with ``Phi`` (a Gaussian copula; marginals are kept exactly);
+3. each coordinate through its distribution's inverse CDF gives the offset; the value is
+   ``nominal + offset`` (``relative``: ``nominal * (1 + offset)``). A bernoulli target takes
+   the opposite of its nominal when ``u < p``. ``lognormal`` offsets are ``exp(mu + sigma z)``
+   (positive, e.g. a delay); ``choice`` picks one of its ``values`` as the offset.
+
+Sample 0 is the nominal scenario.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+from scipy.stats import qmc
+
+from scenario.paths import correlation_matrix, scalars
+from scenario.schema import Bernoulli, Choice, Dispersion, Lognormal, Normal, Scenario, Triangular, Uniform
+
+SOBOL_KEY = 2**32 - 1
+LHS_KEY = 2**32 - 2
+_EDGE = 2.0**-54   # keeps u inside (0, 1) so that Phi^-1(u) stays finite
+
+
+@dataclass(frozen=True)
+class Design:
+    """What sampling needs of a campaign: the dispersions, their nominals and the plan."""
+
+    dispersions: tuple[Dispersion, ...]
+    nominal: tuple[float | bool, ...]
+    chol: np.ndarray | None       # (D, D) lower Cholesky factor, None without correlations
+    method: str
+    seed: int
+    samples: int
+
+    @classmethod
+    def of(cls, sc: Scenario) -> Design:
+        known = scalars(sc)
+        chol = np.linalg.cholesky(correlation_matrix(sc)) if sc.correlations else None
+        return cls(tuple(sc.dispersions), tuple(known[d.target] for d in sc.dispersions), chol,
+                   sc.sampling.method, sc.sampling.seed, sc.sampling.samples)
+
+    @property
+    def targets(self) -> list[str]:
+        return [d.target for d in self.dispersions]
+
+    def unit_points(self, samples: np.ndarray) -> np.ndarray:
+        """``(k, D)`` points of the unit cube of the sample indices ``samples (k,)`` (all >= 1)."""
+        D = len(self.dispersions)
+        if self.method == "sobol":
+            return _sobol(self.seed, D, samples)
+        u = np.stack([_random(self.seed, i, D) for i in samples]) if len(samples) else np.zeros((0, D))
+        if self.method == "lhs":
+            n = self.samples - 1
+            perm = _permutations(self.seed, D, n)
+            u = (perm[:, samples - 1].T + u) / n
+        return u
+
+    def inputs(self, samples: np.ndarray) -> dict[str, np.ndarray]:
+        """Value of every dispersion target for the sample indices ``samples (k,)``.
+
+        Returns target path -> ``(k,)`` array (float64, bool for bernoulli targets).
+        """
+        samples = np.asarray(samples, np.int64)
+        if np.any(samples < 0) or np.any(samples >= self.samples):
+            raise ValueError(f"sample indices must lie in [0, {self.samples})")
+        dispersed = samples > 0
+        u = np.full((len(samples), len(self.dispersions)), 0.5)
+        u[dispersed] = np.clip(self.unit_points(samples[dispersed]), _EDGE, 1.0 - _EDGE)
+        if self.chol is not None:
+            u[dispersed] = np.clip(ndtr(ndtri(u[dispersed]) @ self.chol.T), _EDGE, 1.0 - _EDGE)
+        out = {}
+        for k, (d, nominal) in enumerate(zip(self.dispersions, self.nominal, strict=True)):
+            if isinstance(d, Bernoulli):
+                out[d.target] = np.where(dispersed & (u[:, k] < d.p), not nominal, bool(nominal))
+                continue
+            offset = np.where(dispersed, offset_of(d, u[:, k]), 0.0)
+            out[d.target] = nominal * (1.0 + offset) if d.relative else nominal + offset
+        return out
+
+
+def offset_of(d: Dispersion, u: np.ndarray) -> np.ndarray:
+    """Inverse CDF of a (non-bernoulli) dispersion at ``u (k,)`` in (0, 1)."""
+    if isinstance(d, Normal):
+        if d.truncate is None:
+            return d.mean + d.sigma * ndtri(u)
+        lo, hi = ndtr(-d.truncate), ndtr(d.truncate)
+        return d.mean + d.sigma * ndtri(lo + u * (hi - lo))
+    if isinstance(d, Uniform):
+        return d.low + u * (d.high - d.low)
+    if isinstance(d, Triangular):
+        span = d.high - d.low
+        c = (d.mode - d.low) / span
+        left = d.low + np.sqrt(u * span * (d.mode - d.low))
+        right = d.high - np.sqrt((1.0 - u) * span * (d.high - d.mode))
+        return np.where(u < c, left, right)
+    if isinstance(d, Lognormal):
+        return np.exp(d.mu + d.sigma * ndtri(u))
+    if isinstance(d, Choice):
+        w = np.ones(len(d.values)) if d.weights is None else np.asarray(d.weights, float)
+        cum = np.cumsum(w) / w.sum()
+        pick = np.minimum(np.searchsorted(cum, u, side="right"), len(d.values) - 1)
+        return np.asarray(d.values, float)[pick]
+    raise TypeError(f"no inverse CDF for {type(d).__name__}")
+
+
+def _random(seed: int, sample: int, D: int) -> np.ndarray:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(sample),))).random(D)
+
+
+def _sobol(seed: int, D: int, samples: np.ndarray) -> np.ndarray:
+    """Sobol' points ``samples - 1``, read in runs of consecutive indices."""
+    out = np.empty((len(samples), D))
+    if D == 0 or len(samples) == 0:
+        return out
+    order = np.argsort(samples, kind="stable")
+    s = samples[order] - 1
+    breaks = np.flatnonzero(np.diff(s) != 1) + 1
+    for run in np.split(np.arange(len(s)), breaks):
+        engine = qmc.Sobol(D, scramble=True, seed=np.random.default_rng(
+            np.random.SeedSequence(seed, spawn_key=(SOBOL_KEY,))))
+        if s[run[0]] > 0:          # scipy's fast_forward(0) underflows
+            engine.fast_forward(int(s[run[0]]))
+        with warnings.catch_warnings():
+            # balance holds for the whole campaign, not for one chunk of it
+            warnings.simplefilter("ignore", UserWarning)
+            out[order[run]] = engine.random(len(run))
+    return out
+
+
+@lru_cache(maxsize=4)
+def _permutations(seed: int, D: int, n: int) -> np.ndarray:
+    """``(D, n)`` strata of an lhs design, one permutation per dimension."""
+    return np.stack([np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(LHS_KEY, d))).permutation(n).astype(np.int32)
+                     for d in range(D)]) if D else np.zeros((0, n), np.int32)

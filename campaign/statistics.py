@@ -1,0 +1,61 @@
+"""Campaign statistics as pure functions of arrays (SPEC 8: summary, probabilities, sensitivity).
+
+Conventions: quantiles interpolate linearly between order statistics (numpy's default, Hyndman and
+Fan type 7); ``std`` is the sample standard deviation (ddof = 1); probabilities carry the exact
+Clopper-Pearson interval; Spearman's rho is the Pearson correlation of average ranks, nan where
+either column is constant.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import betaincinv
+from scipy.stats import rankdata
+
+QUANTILES = {"p0_135": 0.00135, "p1": 0.01, "p5": 0.05, "p50": 0.5, "p95": 0.95, "p99": 0.99,
+             "p99_865": 0.99865}
+SUMMARY_COLUMNS = ("metric", "unit", "n", "n_failed", "mean", "std", "min", *QUANTILES, "max")
+
+
+def describe(values: np.ndarray) -> dict[str, float]:
+    """Mean, std, min, the SPEC quantiles and max of the finite entries of ``values (n,)``."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return {"n": 0, "mean": np.nan, "std": np.nan, "min": np.nan,
+                **{k: np.nan for k in QUANTILES}, "max": np.nan}
+    qs = np.quantile(v, list(QUANTILES.values()))
+    return {"n": len(v), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else np.nan,
+            "min": float(v.min()), **dict(zip(QUANTILES, qs.tolist(), strict=True)), "max": float(v.max())}
+
+
+def clopper_pearson(k: np.ndarray | int, n: np.ndarray | int, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Exact two-sided binomial interval of ``k`` events in ``n`` trials (0 and 1 at the ends)."""
+    k, n = np.asarray(k, float), np.asarray(n, float)
+    alpha = 1.0 - level
+    with np.errstate(invalid="ignore", divide="ignore"):
+        low = np.where(k > 0, betaincinv(k, n - k + 1, alpha / 2), 0.0)
+        high = np.where(k < n, betaincinv(k + 1, n - k, 1 - alpha / 2), 1.0)
+    return np.where(n > 0, low, np.nan), np.where(n > 0, high, np.nan)
+
+
+def ranks(x: np.ndarray) -> np.ndarray:
+    """Average ranks of ``x (n,)`` (ties share their mean rank)."""
+    return rankdata(np.asarray(x, float))
+
+
+def spearman(rank_x: np.ndarray, rank_y: np.ndarray) -> float:
+    """Spearman's rho from two rank vectors of the same samples."""
+    a = rank_x - rank_x.mean()
+    b = rank_y - rank_y.mean()
+    den = np.sqrt(np.dot(a, a) * np.dot(b, b))
+    return float(np.dot(a, b) / den) if den > 0 else float("nan")
+
+
+def abs_ranks(rho: np.ndarray) -> np.ndarray:
+    """1 for the input with the largest |rho|, 2 for the next, ...; nan entries come last."""
+    key = np.where(np.isnan(rho), -1.0, np.abs(rho))
+    order = np.argsort(-key, kind="stable")
+    out = np.empty(len(rho), np.int64)
+    out[order] = np.arange(1, len(rho) + 1)
+    return out

@@ -1,0 +1,1 @@
+"""The ``jettison`` command line and its bundled example scenarios (the interface layer)."""

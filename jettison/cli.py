@@ -1,0 +1,288 @@
+"""The ``jettison`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from scenario.problems import ScenarioError
+
+# commands import what they need when they run: `jettison --help` and the client commands stay
+# light (no engine, no dask: tests/test_layers.py)
+
+USAGE_ERROR = 2
+
+
+def load(path: str):
+    from scenario.validation import load as load_scenario
+    return load_scenario(path)
+
+
+def fmt(v) -> str:
+    from campaign.assemble import fmt as format_number
+    return format_number(v)
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    if args.schema:
+        from scenario.schema import Scenario
+        print(json.dumps(Scenario.model_json_schema(), indent=1))
+        return 0
+    if not args.scenario:
+        print("jettison validate: give a SCENARIO or --schema", file=sys.stderr)
+        return USAGE_ERROR
+    sc = load(args.scenario)
+    print(f"{args.scenario}: valid scenario {sc.name!r}: {len(sc.bodies)} bodies, {len(sc.joints)} joints,"
+          f" {len(sc.forces)} force elements, {len(sc.clearance)} clearance pairs")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from campaign import parquet
+    from campaign.columns import history_columns, sample_columns, scenario_meta
+    from core.simulate import simulate
+    from scenario.compile import compile_scenario
+
+    sc = load(args.scenario)
+    model, params = compile_scenario(sc, batch=1)
+    res = simulate(model, params, history_samples=[0])
+    out = Path(args.out)
+    meta = scenario_meta(sc, campaign_id=f"simulate-{sc.name}")
+    ids = np.array([0])
+    cols, units = sample_columns(res, model, ids, sc.criteria.min_clearance)
+    parquet.write(out / "samples.parquet", parquet.table(cols, units, meta))
+    hcols, hunits = history_columns(res, model, ids)
+    parquet.write(out / "histories.parquet", parquet.table(hcols, hunits, meta))
+    print(f"nominal run of {sc.name!r}: status {cols['status'][0]}"
+          + (f" ({cols['error'][0]})" if cols["error"][0] else ""))
+    for key, value in cols.items():
+        if key in ("sample", "status", "error", "warnings"):
+            continue
+        v = value[0]
+        text = "null" if v is None or (isinstance(v, float) and np.isnan(v)) else (
+            f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v))
+        print(f"  {key:<44} {text} {units.get(key, '')}".rstrip())
+    for w in cols["warnings"][0]:
+        print(f"  warning: {w}")
+    print(f"wrote {out / 'samples.parquet'} and {out / 'histories.parquet'}")
+    if args.plot:
+        from campaign.report import plot_histories
+        for path in plot_histories(out):
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from campaign.folder import TABLES
+    from campaign.report import build
+    folder = Path(args.dir)
+    missing = [t for t in TABLES if not (folder / f"{t}.parquet").exists()]
+    if missing:
+        print(f"jettison report: {folder} is not a finished campaign folder (no {', '.join(missing)})", file=sys.stderr)
+        return USAGE_ERROR
+    path = build(folder)
+    print(f"wrote {path} and {len(list((folder / 'report').glob('*.png')))} figures in {folder / 'report'}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from campaign import driver
+    from campaign.folder import TABLES
+    from jettison.progress import Bar
+    from workers.cluster import Executor, connect
+
+    sc = with_sampling(load(args.scenario), args.samples, args.seed)
+    out = Path(args.out or f"out/{sc.name}")
+    with connect(args.scheduler, args.workers) as client:
+        head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size,
+                            ci_width=args.ci_width, on_progress=Bar())
+    print(headline_text(sc, head))
+    print(f"wrote {', '.join(t + '.parquet' for t in TABLES)} in {out}")
+    return 0
+
+
+def with_sampling(sc, samples: int | None, seed: int | None):
+    """``sc`` with the sample count and seed of the command line, validated again."""
+    from scenario.validation import validate
+    update = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
+    if not update:
+        return sc
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["sampling"].update(update)
+    return validate(doc)
+
+
+def headline_text(sc, head: dict) -> str:
+    """The closing table of ``jettison run``."""
+    r = head["recontact"]
+    c = head["clearance_min"]
+    lines = [f"campaign {sc.name!r}: {head['samples']} samples, {head['failed']} failed",
+             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {fmt(r['p'])}  ({r['k']}/{r['n']}),"
+             f" 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]",
+             f"  clearance_min  p0.135 {fmt(c['p0_135'])} m   p50 {fmt(c['p50'])} m   min {fmt(c['min'])} m"]
+    for joint, loads in head["joint_loads_3sigma"].items():
+        lines.append(f"  3-sigma (p99.865) {joint}: force {fmt(loads.get('joint_force_p99_865'))} N,"
+                     f" moment {fmt(loads.get('joint_moment_p99_865'))} N m")
+    if head["sensitivity"]:
+        lines.append("  clearance_min is most sensitive to: " + ", ".join(
+            f"{s['input']} ({s['spearman']:+.2f})" for s in head["sensitivity"][:3]))
+    return "\n".join(lines)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from api.app import create_app
+    from service.settings import Settings
+    uvicorn.run(create_app(Settings()), host=args.host, port=args.port, log_level="warning")
+    return 0
+
+
+def _client(args: argparse.Namespace):
+    from service.client import Client
+    return Client(args.server)
+
+
+def _bar_of(status: dict):
+    from campaign.progress import Progress
+    p = status["progress"]
+    return Progress(total=p["total"], done=p["done"], failed=p["failed"])
+
+
+def cmd_submit(args: argparse.Namespace) -> int:
+    from scenario.validation import load_document
+    doc = load_document(args.scenario)
+    with _client(args) as client:
+        acc = client.submit(doc, args.idempotency_key)
+        print(f"campaign {acc['id']} {acc['status']}: {client.server}{acc['links']['self']}")
+        return _watch(client, acc["id"]) if args.wait else 0
+
+
+def _watch(client, cid: str) -> int:
+    from jettison.progress import Bar
+    bar = Bar()
+    st = client.wait(cid, on_status=lambda s: bar(_bar_of(s)))
+    print(f"campaign {cid} {st['status']}" + (f": {st['error']}" if st.get("error") else ""))
+    return 0 if st["status"] == "succeeded" else 1
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    with _client(args) as client:
+        if args.watch:
+            return _watch(client, args.id)
+        st = client.status(args.id)
+    p = st["progress"]
+    print(f"campaign {st['id']} {st['name']!r}: {st['status']}, {p['done']}/{p['total']} samples, {p['failed']} failed")
+    if st.get("headline"):
+        r = st["headline"]["recontact"]
+        print(f"  P(recontact) {fmt(r['p'])}, 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]")
+    return 0
+
+
+def cmd_download(args: argparse.Namespace) -> int:
+    with _client(args) as client:
+        for path in client.download(args.id, args.out or f"out/{args.id}"):
+            print(path)
+    return 0
+
+
+def cmd_cancel(args: argparse.Namespace) -> int:
+    with _client(args) as client:
+        st = client.cancel(args.id)
+    print(f"campaign {st['id']}: {st['status']}" + (" (stops at its next chunk)" if st["status"] == "running" else ""))
+    return 0
+
+
+def cmd_examples(args: argparse.Namespace) -> int:
+    from jettison import examples
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in examples.names():
+        (out / name).write_text(examples.path(name).read_text())
+        print(out / name)
+    return 0
+
+
+def positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="jettison", description="Monte-Carlo stage-separation analysis")
+    sub = p.add_subparsers(dest="command", required=True)
+    v = sub.add_parser("validate", help="check a scenario and list every problem")
+    v.add_argument("scenario", nargs="?")
+    v.add_argument("--schema", action="store_true", help="print the scenario JSON Schema")
+    v.set_defaults(fn=cmd_validate)
+    s = sub.add_parser("simulate", help="run the nominal case and write samples and histories")
+    s.add_argument("scenario")
+    s.add_argument("--out", required=True)
+    s.add_argument("--plot", action="store_true", help="also draw the nominal time histories (PNG)")
+    s.set_defaults(fn=cmd_simulate)
+    rp = sub.add_parser("report", help="draw a finished campaign's figures and a self-contained report.html")
+    rp.add_argument("dir")
+    rp.set_defaults(fn=cmd_report)
+    r = sub.add_parser("run", help="run a Monte-Carlo campaign and write its tables")
+    r.add_argument("scenario")
+    r.add_argument("-n", "--samples", type=int, help="sample count (default: the scenario's sampling.samples)")
+    r.add_argument("--seed", type=int, help="seed (default: the scenario's sampling.seed)")
+    r.add_argument("--out", help="output directory (default: out/<scenario name>)")
+    r.add_argument("--scheduler", help="address of a dask scheduler (default: $JETTISON_SCHEDULER, else a local cluster)")
+    r.add_argument("--chunk-size", type=positive, default=1024, help="samples per task (default 1024)")
+    r.add_argument("--workers", type=positive, help="local cluster worker processes (default: one per core)")
+    r.add_argument("--ci-width", type=float, help="stop once the 95%% interval on P(recontact) is narrower than this")
+    r.set_defaults(fn=cmd_run)
+    sv = sub.add_parser("serve", help="run the REST service (settings from JETTISON_* variables)")
+    sv.add_argument("--host", default="127.0.0.1")
+    sv.add_argument("--port", type=int, default=8000)
+    sv.set_defaults(fn=cmd_serve)
+    server_help = "service URL (default: $JETTISON_SERVER, else http://127.0.0.1:8000)"
+    sb = sub.add_parser("submit", help="queue a campaign on a server")
+    sb.add_argument("scenario")
+    sb.add_argument("--server", help=server_help)
+    sb.add_argument("--wait", action="store_true", help="watch it to the end (exit 1 unless it succeeds)")
+    sb.add_argument("--idempotency-key", help="resubmitting with the same key returns the same campaign")
+    sb.set_defaults(fn=cmd_submit)
+
+    def with_id(name: str, fn, text: str) -> argparse.ArgumentParser:
+        c = sub.add_parser(name, help=text)
+        c.add_argument("id")
+        c.add_argument("--server", help=server_help)
+        c.set_defaults(fn=fn)
+        return c
+
+    with_id("status", cmd_status, "a campaign's status and progress").add_argument(
+        "--watch", action="store_true", help="a progress bar until it finishes")
+    with_id("download", cmd_download, "download a finished campaign's tables").add_argument(
+        "--out", help="directory (default out/<id>)")
+    with_id("cancel", cmd_cancel, "cancel a campaign")
+    e = sub.add_parser("examples", help="write the bundled example scenarios")
+    e.add_argument("--out", default="examples")
+    e.set_defaults(fn=cmd_examples)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except ScenarioError as exc:
+        print(f"{getattr(args, 'scenario', '')}: {exc}", file=sys.stderr)
+        return USAGE_ERROR
+    except Exception as exc:
+        from service.client import ServiceError
+        if isinstance(exc, ServiceError) or type(exc).__module__.startswith("httpx"):
+            print(f"jettison {args.command}: {exc}", file=sys.stderr)
+            return 1
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

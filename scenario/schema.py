@@ -1,0 +1,566 @@
+"""The scenario document (SPEC sections 2-7) as pydantic models.
+
+Field-level rules (types, finiteness, signs, shapes) live on the models; rules that need the
+whole document (names resolve, no duplicates, step limits) live in ``scenario.validation``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+NAME = r"^[A-Za-z0-9_.-]{1,64}$"
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(pattern=NAME)]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+def _nonzero(v: list[float] | None) -> list[float] | None:
+    if v is not None and float(np.linalg.norm(v)) == 0.0:
+        raise ValueError("must have a non-zero length")
+    return v
+
+
+# -- stack and environment -----------------------------------------------------------------
+
+class Quaternion(Strict):
+    quaternion: Annotated[list[float], Field(min_length=4, max_length=4)]
+
+    @field_validator("quaternion")
+    @classmethod
+    def _unit(cls, v: list[float]) -> list[float]:
+        if float(np.linalg.norm(v)) == 0.0:
+            raise ValueError("must have a non-zero length")
+        return v
+
+
+class Euler321(Strict):
+    roll_deg: float = 0.0
+    pitch_deg: float = 0.0
+    yaw_deg: float = 0.0
+
+
+Attitude = Quaternion | Euler321
+
+
+class Stack(Strict):
+    position: Vec3 = [0.0, 0.0, 0.0]
+    velocity: Vec3 = [0.0, 0.0, 0.0]
+    attitude: Attitude = Quaternion(quaternion=[1.0, 0.0, 0.0, 0.0])
+    angular_velocity: Vec3 = [0.0, 0.0, 0.0]
+
+
+class GravityNone(Strict):
+    model: Literal["none"]
+
+
+class GravityUniform(Strict):
+    model: Literal["uniform"]
+    vector: Vec3
+
+
+class GravityPointMass(Strict):
+    model: Literal["point_mass"]
+    mu: Positive
+
+
+class GravityJ2(Strict):
+    model: Literal["j2"]
+    mu: Positive
+    j2: float
+    radius: Positive
+
+
+Gravity = Annotated[GravityNone | GravityUniform | GravityPointMass | GravityJ2,
+                    Field(discriminator="model")]
+
+
+class AtmosphereNone(Strict):
+    model: Literal["none"]
+
+
+class AtmosphereUS1976(Strict):
+    model: Literal["us1976"]
+
+
+class AtmosphereConstant(Strict):
+    model: Literal["constant"]
+    density: NonNegative
+    speed_of_sound: Positive
+
+
+Atmosphere = Annotated[AtmosphereNone | AtmosphereUS1976 | AtmosphereConstant,
+                       Field(discriminator="model")]
+
+
+class Environment(Strict):
+    gravity: Gravity = GravityNone(model="none")
+    atmosphere: Atmosphere = AtmosphereNone(model="none")
+    origin_altitude: float = 0.0
+
+
+# -- bodies ------------------------------------------------------------------------------
+
+class Ring(Strict):
+    name: Name
+    type: Literal["ring"]
+    center: Vec3
+    axis: Vec3
+    radius: Positive
+    count: Annotated[int, Field(ge=1, le=4096)]
+    @field_validator("axis")
+    @classmethod
+    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
+        return _nonzero(v)
+
+
+class Sphere(Strict):
+    name: Name
+    type: Literal["sphere"]
+    center: Vec3
+    radius: NonNegative
+
+
+class Capsule(Strict):
+    name: Name
+    type: Literal["capsule"]
+    a: Vec3
+    b: Vec3
+    radius: NonNegative
+
+
+class Tube(Strict):
+    name: Name
+    type: Literal["tube"]
+    a: Vec3
+    b: Vec3
+    radius: Positive
+
+    @model_validator(mode="after")
+    def _length(self) -> Tube:
+        if np.allclose(self.a, self.b, rtol=0.0, atol=0.0):
+            raise ValueError("b: a tube needs a != b")
+        return self
+
+
+Geometry = Annotated[Ring | Sphere | Capsule | Tube, Field(discriminator="type")]
+
+
+class Reference(Strict):
+    area: Positive
+    length: Positive
+    moment_point: Vec3
+
+
+AERO_COEFFICIENTS = ("CA", "CY", "CN", "Cl", "Cm", "Cn")
+FLIGHT_AXES = ("mach", "alpha_deg", "beta_deg")
+POSE_AXES = ("dx", "dy", "dz", "dphi_deg", "dtheta_deg", "dpsi_deg")
+
+
+class Table(Strict):
+    """A coefficient grid: ``axes`` name -> breakpoints, ``coefficients`` name -> nested lists in
+    axes order. ``file`` (CSV or Parquet, relative to the scenario file) is read and inlined when a
+    scenario is loaded from disk (``service.tables``); a document must arrive with it inlined."""
+
+    allowed_axes: ClassVar[tuple[str, ...]] = FLIGHT_AXES
+    axes: dict[str, list[float]] | None = None
+    coefficients: dict[str, list] | None = None
+    file: str | None = None
+
+    @model_validator(mode="after")
+    def _grid(self) -> Table:
+        if self.file is not None:
+            raise ValueError("file: table files are read when a scenario is loaded from disk; "
+                             "send the table inline (axes and coefficients)")
+        if not self.axes or self.coefficients is None:
+            raise ValueError("axes: a table needs axes and coefficients (or a file)")
+        shape = []
+        for name, x in self.axes.items():
+            if name not in self.allowed_axes:
+                raise ValueError(f"axes.{name}: unknown axis (allowed: {', '.join(self.allowed_axes)})")
+            if len(x) < 1 or np.any(np.diff(x) <= 0):
+                raise ValueError(f"axes.{name}: must be non-empty and strictly increasing")
+            shape.append(len(x))
+        for name, values in self.coefficients.items():
+            if name not in AERO_COEFFICIENTS:
+                raise ValueError(f"coefficients.{name}: unknown coefficient (allowed: {', '.join(AERO_COEFFICIENTS)})")
+            try:
+                arr = np.asarray(values, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"coefficients.{name}: must be a complete grid of numbers") from None
+            if arr.shape != tuple(shape):
+                raise ValueError(f"coefficients.{name}: shape {arr.shape} does not match the axes {tuple(shape)}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"coefficients.{name}: values must be finite")
+        return self
+
+
+class FreeAero(Table):
+    pass
+
+
+class InteractionAero(Table):
+    allowed_axes: ClassVar[tuple[str, ...]] = FLIGHT_AXES + POSE_AXES
+    relative_to: Name
+
+
+class Aero(Strict):
+    reference: Reference
+    free: FreeAero | None = None
+    interaction: InteractionAero | None = None
+
+
+def inertia_matrix(v: list) -> np.ndarray:
+    """The 3x3 tensor of an inertia given as 6 entries or as a 3x3 matrix."""
+    if len(v) == 6 and all(isinstance(x, (int, float)) for x in v):
+        ixx, iyy, izz, ixy, ixz, iyz = (float(x) for x in v)
+        return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    m = np.asarray(v, dtype=float)
+    if m.shape != (3, 3):
+        raise ValueError("must be [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or a 3x3 matrix")
+    return m
+
+
+def check_inertia(m: np.ndarray) -> None:
+    """Raise ValueError unless ``m`` is symmetric positive definite within the triangle rule."""
+    if not np.all(np.isfinite(m)):
+        raise ValueError("must be finite")
+    if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12 * np.abs(m).max()):
+        raise ValueError("must be symmetric")
+    ev = np.linalg.eigvalsh(m)
+    if ev.min() <= 0.0:
+        raise ValueError(f"must be positive definite (principal moments {ev.tolist()})")
+    i1, i2, i3 = ev
+    if i3 > (i1 + i2) * (1.0 + 1e-9):
+        raise ValueError(f"breaks the triangle inequality (principal moments {ev.tolist()})")
+
+
+class Body(Strict):
+    name: Name
+    mass: Positive
+    cg: Vec3
+    inertia: list
+    geometry: list[Geometry] = []
+    aero: Aero | None = None
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, v: list) -> list:
+        try:
+            m = inertia_matrix(v)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(str(exc) if isinstance(exc, ValueError) else
+                             "must be [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or a 3x3 matrix") from None
+        check_inertia(m)
+        return v
+
+
+# -- joints --------------------------------------------------------------------------------
+
+class Release(Strict):
+    at: float | None = None
+    force_limit: Positive | None = None
+    moment_limit: Positive | None = None
+    travel_limit: Positive | None = None
+    angle_limit_deg: Positive | None = None
+
+
+class Free(Strict):
+    translation: list[Literal["x", "y", "z"]] = []
+    rotation: list[Literal["x", "y", "z"]] = []
+
+
+class Joint(Strict):
+    name: Name
+    bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
+    location: Vec3
+    type: Literal["weld", "ball", "hinge", "slider", "cylindrical", "universal", "custom"]
+    axis: Vec3 | None = None
+    axis2: Vec3 | None = None
+    free: Free | None = None
+    release: Release | None = None
+
+    @field_validator("axis", "axis2")
+    @classmethod
+    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
+        return _nonzero(v)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Joint:
+        needs_axis = {"hinge", "slider", "cylindrical", "universal"}
+        if self.type in needs_axis and self.axis is None:
+            raise ValueError(f"axis: required for a {self.type} joint")
+        if self.type == "universal" and self.axis2 is None:
+            raise ValueError("axis2: required for a universal joint")
+        if self.axis is not None and self.axis2 is not None:
+            a, b = np.asarray(self.axis), np.asarray(self.axis2)
+            if np.linalg.norm(np.cross(a, b)) <= 1e-9 * np.linalg.norm(a) * np.linalg.norm(b):
+                raise ValueError("axis2: must not be parallel to axis")
+        if self.free is not None and self.type != "custom":
+            raise ValueError("free: only for a custom joint")
+        if self.type == "custom" and self.free is None:
+            raise ValueError("free: required for a custom joint")
+        if self.release is not None:
+            if self.release.travel_limit is not None and not self.translation_along_x():
+                raise ValueError("release.travel_limit: only for slider and cylindrical joints")
+            if self.release.angle_limit_deg is not None and self.type != "hinge":
+                raise ValueError("release.angle_limit_deg: only for hinge joints")
+        if self.bodies[0] == self.bodies[1]:
+            raise ValueError("bodies: a joint needs two different bodies")
+        return self
+
+    def translation_along_x(self) -> bool:
+        return self.type in ("slider", "cylindrical")
+
+
+# -- force elements --------------------------------------------------------------------------
+
+class Curve(Strict):
+    """A force table against one breakpoint field (``breakpoints`` names it)."""
+
+    breakpoints: ClassVar[str]
+    pushes_only: ClassVar[bool] = False
+    force: list[float]
+
+    @model_validator(mode="after")
+    def _table(self) -> Curve:
+        x, name = getattr(self, self.breakpoints), self.breakpoints
+        if len(x) < 1 or len(x) != len(self.force):
+            raise ValueError(f"{name} and force must have the same, non-zero length")
+        if np.any(np.diff(x) <= 0):
+            raise ValueError(f"{name}: must be strictly increasing")
+        if self.pushes_only and min(self.force) < 0:
+            raise ValueError("force: a pusher only pushes (force >= 0)")
+        return self
+
+
+class ForceVsExtension(Curve):
+    breakpoints: ClassVar[str] = "extension"
+    pushes_only: ClassVar[bool] = True
+    extension: list[float]
+
+
+class ForceVsTime(Curve):
+    breakpoints: ClassVar[str] = "time"
+    pushes_only: ClassVar[bool] = True
+    time: list[float]
+
+
+class Thrust(Curve):
+    breakpoints: ClassVar[str] = "time"
+    time: list[float]
+
+
+class Spring(Strict):
+    name: Name
+    type: Literal["spring"]
+    bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
+    attach: Vec3
+    direction: Vec3
+    preload: NonNegative
+    stiffness: NonNegative
+    stroke: Positive
+    damping: NonNegative = 0.0
+    enabled: bool = True
+    @field_validator("direction")
+    @classmethod
+    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
+        return _nonzero(v)
+
+
+class Pusher(Strict):
+    name: Name
+    type: Literal["pusher"]
+    bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
+    attach: Vec3
+    direction: Vec3
+    force_vs_extension: ForceVsExtension | None = None
+    force_vs_time: ForceVsTime | None = None
+    stroke: Positive
+    enabled: bool = True
+    @field_validator("direction")
+    @classmethod
+    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
+        return _nonzero(v)
+
+    @model_validator(mode="after")
+    def _one_table(self) -> Pusher:
+        if (self.force_vs_extension is None) == (self.force_vs_time is None):
+            raise ValueError("force_vs_extension: give exactly one of force_vs_extension, force_vs_time")
+        return self
+
+
+class BushingRelease(Strict):
+    at: float | None = None
+    force_limit: Positive | None = None
+    moment_limit: Positive | None = None
+
+
+Six = Annotated[list[NonNegative], Field(min_length=6, max_length=6)]
+
+
+class Bushing(Strict):
+    name: Name
+    type: Literal["bushing"]
+    bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
+    location: Vec3
+    stiffness: Six
+    damping: Six = [0.0] * 6
+    release: BushingRelease | None = None
+    enabled: bool = True
+
+
+class StartAt(Strict):
+    at: float
+
+
+class StartAfter(Strict):
+    after_release_of: Name
+    delay: NonNegative = 0.0
+
+
+class Thruster(Strict):
+    name: Name
+    type: Literal["thruster"]
+    body: Name
+    point: Vec3
+    direction: Vec3
+    thrust: Thrust
+    start: StartAt | StartAfter = StartAt(at=0.0)
+    enabled: bool = True
+    @field_validator("direction")
+    @classmethod
+    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
+        return _nonzero(v)
+
+
+Force = Annotated[Spring | Pusher | Bushing | Thruster, Field(discriminator="type")]
+
+
+# -- clearance, criteria, simulation ---------------------------------------------------------
+
+class ClearancePair(Strict):
+    name: Name
+    between: Annotated[list[str], Field(min_length=2, max_length=2)]
+
+
+class Criteria(Strict):
+    min_clearance: float = 0.0
+    joint_force_limit: dict[str, Positive] = {}
+
+
+class Simulation(Strict):
+    t_end: Positive
+    dt: Positive
+    integrator: Literal["rk4"] = "rk4"
+    baumgarte_eta: NonNegative = 0.0
+    history_every: Annotated[int, Field(ge=1)] = 10
+
+
+# -- dispersions and sampling (SPEC 7) -------------------------------------------------------
+
+class _Dispersion(Strict):
+    target: str
+    relative: bool = False
+
+
+class Normal(_Dispersion):
+    distribution: Literal["normal"]
+    sigma: NonNegative
+    mean: float = 0.0
+    truncate: Positive | None = None
+
+
+class Uniform(_Dispersion):
+    distribution: Literal["uniform"]
+    low: float
+    high: float
+
+    @model_validator(mode="after")
+    def _order(self) -> Uniform:
+        if not self.low < self.high:
+            raise ValueError("high: must be greater than low")
+        return self
+
+
+class Triangular(_Dispersion):
+    distribution: Literal["triangular"]
+    low: float
+    mode: float
+    high: float
+
+    @model_validator(mode="after")
+    def _order(self) -> Triangular:
+        if not (self.low <= self.mode <= self.high and self.low < self.high):
+            raise ValueError("mode: needs low <= mode <= high and low < high")
+        return self
+
+
+class Lognormal(_Dispersion):
+    distribution: Literal["lognormal"]
+    mu: float = 0.0
+    sigma: Positive
+
+
+class Bernoulli(_Dispersion):
+    distribution: Literal["bernoulli"]
+    p: Annotated[float, Field(ge=0, le=1)]
+
+
+class Choice(_Dispersion):
+    distribution: Literal["choice"]
+    values: Annotated[list[float], Field(min_length=1)]
+    weights: list[NonNegative] | None = None
+
+    @model_validator(mode="after")
+    def _weights(self) -> Choice:
+        if self.weights is not None and (len(self.weights) != len(self.values) or sum(self.weights) <= 0):
+            raise ValueError("weights: one non-negative weight per value, not all zero")
+        return self
+
+
+Dispersion = Annotated[Normal | Uniform | Triangular | Lognormal | Bernoulli | Choice,
+                       Field(discriminator="distribution")]
+
+
+class Correlation(Strict):
+    targets: Annotated[list[str], Field(min_length=2, max_length=2)]
+    rho: float
+
+    @field_validator("rho")
+    @classmethod
+    def _rho(cls, v: float) -> float:
+        if not -1.0 < v < 1.0:
+            raise ValueError("|rho| must be < 1")
+        return v
+
+
+class Sampling(Strict):
+    method: Literal["random", "lhs", "sobol"] = "random"
+    samples: Annotated[int, Field(ge=1)] = 1000
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class Scenario(Strict):
+    name: Name
+    description: str = ""
+    stack: Stack = Stack()
+    environment: Environment = Environment()
+    bodies: Annotated[list[Body], Field(min_length=1)]
+    joints: list[Joint] = []
+    forces: list[Force] = []
+    clearance: list[ClearancePair] = []
+    criteria: Criteria = Criteria()
+    simulation: Simulation
+    dispersions: list[Dispersion] = []
+    correlations: list[Correlation] = []
+    sampling: Sampling = Sampling()

@@ -1,0 +1,165 @@
+"""Turning a document into a validated :class:`Scenario`, with every problem listed by field.
+
+Pydantic checks each field; :func:`semantic_problems` checks what needs the whole document:
+unique names, references that resolve, supported clearance pairs, the step and sample limits.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from scenario.paths import path_problems
+from scenario.problems import Problem, ScenarioError
+from scenario.schema import Bushing, Scenario, StartAfter, Thruster
+
+MAX_STEPS = 1_000_000
+MAX_SAMPLES = 10_000_000
+
+_TAGS = {"spring", "pusher", "bushing", "thruster", "ring", "sphere", "capsule", "tube", "none",
+         "uniform", "point_mass", "j2", "us1976", "constant", "normal", "triangular", "lognormal",
+         "bernoulli", "choice"}
+
+
+def format_path(loc: Iterable[Any]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif isinstance(part, str) and (part in _TAGS or part[:1].isupper() or "[" in part):
+            continue   # union tags and class names are not part of the user's path
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _from_pydantic(exc: ValidationError) -> list[Problem]:
+    problems = []
+    for err in exc.errors():
+        path = format_path(err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")
+        head, sep, rest = msg.partition(": ")
+        if sep and head.replace("_", "").replace(".", "").isalnum() and " " not in head:
+            path, msg = (f"{path}.{head}" if path else head), rest
+        if err["type"] == "extra_forbidden":
+            msg = "unknown field"
+        problems.append(Problem(path, msg))
+    return problems
+
+
+def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
+                      max_samples: int = MAX_SAMPLES) -> list[Problem]:
+    """Whole-document rules of SPEC section 10 (a valid document gives an empty list)."""
+    out: list[Problem] = []
+
+    def unique(items: list, where: str) -> None:
+        seen: dict[str, int] = {}
+        for i, it in enumerate(items):
+            if it.name in seen:
+                out.append(Problem(f"{where}[{i}].name", f"duplicate name {it.name!r} (also {where}[{seen[it.name]}])"))
+            seen.setdefault(it.name, i)
+
+    unique(sc.bodies, "bodies")
+    unique(sc.joints, "joints")
+    unique(sc.forces, "forces")
+    unique(sc.clearance, "clearance")
+    bodies = {b.name: b for b in sc.bodies}
+    for i, b in enumerate(sc.bodies):
+        unique(b.geometry, f"bodies[{i}].geometry")
+        if b.aero is not None and b.aero.interaction is not None and b.aero.interaction.relative_to not in bodies:
+            out.append(Problem(f"bodies[{i}].aero.interaction.relative_to",
+                               f"unknown body {b.aero.interaction.relative_to!r}"))
+    joints = {j.name for j in sc.joints}
+
+    def body_ref(name: str, path: str) -> None:
+        if name not in bodies:
+            out.append(Problem(path, f"unknown body {name!r} (bodies: {', '.join(bodies)})"))
+
+    for i, j in enumerate(sc.joints):
+        for k, name in enumerate(j.bodies):
+            body_ref(name, f"joints[{i}].bodies[{k}]")
+    for i, f in enumerate(sc.forces):
+        if isinstance(f, Thruster):
+            body_ref(f.body, f"forces[{i}].body")
+            if isinstance(f.start, StartAfter) and f.start.after_release_of not in joints:
+                out.append(Problem(f"forces[{i}].start.after_release_of",
+                                   f"unknown joint {f.start.after_release_of!r}"))
+        else:
+            for k, name in enumerate(f.bodies):
+                body_ref(name, f"forces[{i}].bodies[{k}]")
+            if f.bodies[0] == f.bodies[1]:
+                out.append(Problem(f"forces[{i}].bodies", "needs two different bodies"))
+        if isinstance(f, Bushing) and f.name in joints:
+            out.append(Problem(f"forces[{i}].name", f"bushing {f.name!r} has the name of a joint"))
+    loaded = joints | {f.name for f in sc.forces if isinstance(f, Bushing)}
+    for name in sc.criteria.joint_force_limit:
+        if name not in loaded:
+            out.append(Problem(f"criteria.joint_force_limit.{name}", f"unknown joint {name!r}"))
+    for i, pair in enumerate(sc.clearance):
+        kinds = []
+        for k, ref in enumerate(pair.between):
+            body, _, item = ref.partition(".")
+            where = f"clearance[{i}].between[{k}]"
+            if body not in bodies:
+                out.append(Problem(where, f"unknown body {body!r} in {ref!r} (write body.item)"))
+                continue
+            items = {g.name: g for g in bodies[body].geometry}
+            if item not in items:
+                out.append(Problem(where, f"unknown geometry item {item!r} on body {body!r}"
+                                          f" (items: {', '.join(items) or 'none'})"))
+                continue
+            kinds.append((body, items[item].type))
+        if len(kinds) == 2:
+            if kinds[0][0] == kinds[1][0]:
+                out.append(Problem(f"clearance[{i}].between", "both items are on the same body"))
+            types = {kinds[0][1], kinds[1][1]}
+            if types in ({"tube"}, {"capsule", "tube"}):
+                out.append(Problem(f"clearance[{i}].between",
+                                   f"unsupported pair {kinds[0][1]} / {kinds[1][1]}: a tube is checked"
+                                   " against rings and spheres"))
+    sim = sc.simulation
+    if sim.t_end / sim.dt > max_steps:
+        out.append(Problem("simulation.dt", f"t_end/dt = {sim.t_end / sim.dt:.3g} steps is over the"
+                                            f" limit of {max_steps}"))
+    if sc.sampling.samples > max_samples:
+        out.append(Problem("sampling.samples", f"{sc.sampling.samples} is over the limit of {max_samples}"))
+    return out
+
+
+def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLES) -> Scenario:
+    """A validated scenario from a parsed document, or :class:`ScenarioError`."""
+    if not isinstance(doc, dict):
+        raise ScenarioError([Problem("", "a scenario document must be a mapping")])
+    try:
+        sc = Scenario.model_validate(doc)
+    except ValidationError as exc:
+        raise ScenarioError(_from_pydantic(exc)) from None
+    problems = semantic_problems(sc, max_steps, max_samples)
+    if not problems:
+        problems = path_problems(sc)   # dispersion targets resolve against a sound scenario
+    if problems:
+        raise ScenarioError(problems)
+    return sc
+
+
+def load_document(path: str | Path) -> Any:
+    """Parse a YAML or JSON scenario file, its aero table files inlined."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ScenarioError([Problem("", f"cannot read {path}: {exc.strerror}")]) from None
+    try:
+        doc = json.loads(text) if str(path).endswith(".json") else yaml.safe_load(text)
+    except (yaml.YAMLError, json.JSONDecodeError) as exc:
+        raise ScenarioError([Problem("", f"cannot parse {path}: {exc}")]) from None
+    from scenario.tablefiles import inline  # pandas, only when a scenario is read from disk
+    return inline(doc, Path(path).resolve().parent)
+
+
+def load(path: str | Path, **limits: int) -> Scenario:
+    return validate(load_document(path), **limits)

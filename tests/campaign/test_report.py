@@ -1,0 +1,77 @@
+"""Reports from a small real campaign: every figure a sensible PNG, the HTML self-contained and true."""
+
+import base64
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib import image
+
+from campaign import driver
+from campaign.report import build, fmt
+from jettison.cli import main
+from scenario.validation import validate
+from tests.helpers import kickoff_campaign
+from workers.cluster import Executor
+
+FIGURES = {"clearance_gap", "loads_j", "sensitivity_clearance_min", "sensitivity_joint_force_max.j",
+           "sensitivity_joint_moment_max.j", "clearance_vs_inputs", "histories_j"}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, client):
+    out = tmp_path_factory.mktemp("report")
+    driver.run(validate(kickoff_campaign(samples=240, p_fail=0.1)), out, Executor(client), chunk_size=120)
+    return out, build(out)
+
+
+def test_every_figure_is_a_readable_non_blank_png(report):
+    out, _ = report
+    pngs = {p.stem: p for p in (out / "report").glob("*.png")}
+    assert set(pngs) == FIGURES
+    for name, path in pngs.items():
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        img = image.imread(path)
+        h, w = img.shape[:2]
+        assert 300 <= h <= 2000 and 400 <= w <= 2500, (name, img.shape)
+        ink = np.mean(img[..., :3] < 0.9)                 # share of pixels that are not near-white
+        assert 0.01 < ink < 0.6, (name, ink)
+
+
+def test_html_embeds_every_figure_and_needs_no_network(report):
+    out, page = report
+    text = page.read_text()
+    inlined = re.findall(r'src="data:image/png;base64,([^"]+)"', text)
+    assert len(inlined) == len(FIGURES)
+    files = {base64.b64encode(p.read_bytes()).decode() for p in (out / "report").glob("*.png")}
+    assert set(inlined) == files
+    assert not re.search(r'(src|href)="(https?:)?//', text)
+
+
+def test_html_headline_equals_the_tables(report):
+    out, page = report
+    text = page.read_text()
+    summ = pd.read_parquet(out / "summary.parquet").set_index("metric")
+    probs = pd.read_parquet(out / "probabilities.parquet").set_index("event")
+    r = probs.loc["recontact"]
+    assert f"{fmt(float(r.p))} ({int(r.k)}/{int(r.n)}), 95% CI [{fmt(float(r.ci_low))}, {fmt(float(r.ci_high))}]" in text
+    c = summ.loc["clearance_min"]
+    assert f"{fmt(float(c.p0_135))} / {fmt(float(c.p50))}" in text
+    assert f"{fmt(float(summ.loc['joint_force_max.j', 'p99_865']))} (limit 1e+06)" in text
+    assert fmt(float(summ.loc["joint_moment_max.j", "p99_865"])) in text
+    assert "<td>samples</td><td>240</td>" in text
+    assert "joints.j.release.at" in text and "bernoulli" in text          # the dispersions table
+
+
+def test_report_and_simulate_plot_from_the_cli(report, tmp_path, capsys):
+    out, _ = report
+    assert main(["report", str(out)]) == 0
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not a finished campaign folder" in capsys.readouterr().err
+    import yaml
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(kickoff_campaign(t_end=0.1)))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "sim"), "--plot"]) == 0
+    png = tmp_path / "sim" / "histories_j.png"
+    assert png.read_bytes()[:4] == b"\x89PNG" and image.imread(png).shape[1] >= 400

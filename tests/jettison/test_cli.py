@@ -1,0 +1,105 @@
+"""The CLI on real files: exit codes, Parquet tables read back by independent readers."""
+
+import json
+import subprocess
+import sys
+
+import duckdb
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from jettison import examples
+from jettison.cli import main
+
+
+def test_validate_ok_and_errors(tmp_path, capsys):
+    assert main(["validate", str(examples.path("stage_skirt.yaml"))]) == 0
+    for field, value, message in (("mass", -5, "bodies[0].mass: Input should be greater than 0"),
+                                  ("ghost", None, "joints[0].bodies[1]: unknown body 'ghost'")):
+        doc = yaml.safe_load(examples.path("stage_skirt.yaml").read_text())
+        if field == "mass":
+            doc["bodies"][0]["mass"] = value
+        else:
+            doc["joints"][0]["bodies"][1] = "ghost"
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(yaml.safe_dump(doc))
+        assert main(["validate", str(bad)]) == 2
+        assert message in capsys.readouterr().err
+
+
+def test_usage_error_exits_2():
+    proc = subprocess.run([sys.executable, "-m", "jettison.cli", "simulate"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "usage" in proc.stderr
+
+
+def test_schema_is_json_schema(capsys):
+    assert main(["validate", "--schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert "bodies" in schema["properties"] and "simulation" in schema["required"]
+
+
+def test_simulate_writes_tables_with_units(tmp_path, capsys):
+    doc = yaml.safe_load(examples.path("stage_skirt.yaml").read_text())
+    doc["simulation"]["t_end"] = 0.3
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "out"
+    assert main(["simulate", str(path), "--out", str(out)]) == 0
+    assert "joint_force_max.separation_plane" in capsys.readouterr().out
+    samples = pq.read_table(out / "samples.parquet")
+    assert samples.num_rows == 1
+    assert samples.schema.field("joint_force_max.separation_plane").metadata[b"unit"] == b"N"
+    units = json.loads(samples.schema.metadata[b"units"])
+    assert units["relative_angle_end.separation_plane"] == "deg"
+    assert len(samples.schema.metadata[b"scenario_sha256"]) == 64
+    df = pd.read_parquet(out / "samples.parquet")
+    # the weld holds the four spring preloads until it is released at 0.05 s
+    assert df["joint_force_max.separation_plane"].iloc[0] == pytest.approx(3 * 4000 + 3400, rel=1e-9)
+    assert df["joint_release_time.separation_plane"].iloc[0] == pytest.approx(0.05)
+    hist = duckdb.sql(f"select body, count(*) n, min(t) t0, max(t) t1 from '{out / 'histories.parquet'}'"
+                      " group by body order by body").fetchall()
+    assert hist == [("lower_stage", 16, 0.0, pytest.approx(0.3)), ("upper_stage", 16, 0.0, pytest.approx(0.3))]
+
+
+def test_examples_command_writes_every_example(tmp_path):
+    assert main(["examples", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == examples.names()
+    assert {"stage_skirt.yaml", "payload_kickoff.yaml", "composite_orbit.yaml", "lea_pusher.yaml"} <= set(examples.names())
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-n", "0"], "sampling.samples: Input should be greater than or equal to 1"),
+    (["-n", "20000000"], "sampling.samples: 20000000 is over the limit"),
+    (["--seed", "-3"], "sampling.seed: Input should be greater than or equal to 0"),
+])
+def test_run_rejects_bad_sampling_with_exit_2(tmp_path, capsys, args, message):
+    assert main(["run", str(examples.path("stage_skirt.yaml")), "--out", str(tmp_path), *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "samples.parquet").exists()
+
+
+def test_run_usage_errors_exit_2():
+    for args in (["--chunk-size", "0"], ["--chunk-size", "x"], []):
+        proc = subprocess.run([sys.executable, "-m", "jettison.cli", "run", *args,
+                               *(["x.yaml"] if args else [])], capture_output=True, text=True)
+        assert proc.returncode == 2, args
+
+
+def test_run_prints_progress_and_the_headline(tmp_path, capsys):
+    from tests.helpers import kickoff_campaign
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(kickoff_campaign(samples=1000, p_fail=0.5, t_end=0.3)))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "-n", "60", "--seed", "4", "--chunk-size", "30", "--workers", "1",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr()
+    assert "60/60 samples, 0 failed" in text.err
+    probs = pd.read_parquet(out / "probabilities.parquet").set_index("event")
+    k = probs.loc["recontact", "k"]
+    assert f"P(recontact < 0 m)  {k / 60:.4g}  ({k}/60)" in text.out
+    assert "3-sigma (p99.865) j: force" in text.out
+    meta = json.loads(pq.read_schema(out / "samples.parquet").metadata[b"scenario"])
+    assert meta["sampling"] == {"method": "random", "samples": 60, "seed": 4}

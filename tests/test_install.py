@@ -1,0 +1,217 @@
+"""The install users and the Docker image make, without Docker (no engine here) and without the
+checkout on the path: the Dockerfile's build command makes the wheel from a clean copy of the
+sources, its install command puts that wheel alone into a fresh venv, and the tests run the
+installed ``jettison`` from an unrelated folder, as a user who does not own the install (when the
+suite runs as root), with the install's files made read-only.
+
+An editable install hides packaging mistakes (a wheel once shipped without ``core.fused`` and
+``api.routers``), so nothing here imports from the checkout.
+"""
+
+from __future__ import annotations
+
+import os
+import pwd
+import shutil
+import socket
+import stat
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+# the Dockerfile's two RUN commands, with its /wheels folder; the test runs them as written, less
+# --no-cache-dir (the image drops pip's cache to stay small; here it saves the same downloads)
+BUILD = "pip install --no-cache-dir build && python -m build --wheel --outdir /wheels ."
+INSTALL = "pip install --no-cache-dir /wheels/*.whl"
+USER = "jettison-install-test"
+TOP = ("core", "scenario", "campaign", "workers", "service", "api", "jettison")
+
+
+@dataclass
+class Install:
+    base: Path
+    wheel: Path
+    venv: Path
+    site: Path
+    home: Path
+    uid: int | None
+
+    def env(self, **extra: str) -> dict[str, str]:
+        keep = {k: v for k, v in os.environ.items()
+                if k not in ("PYTHONPATH", "VIRTUAL_ENV", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME", "JETTISON_API_TOKEN")
+                and not k.startswith("JETTISON_")}
+        return {**keep, "HOME": str(self.home), "PATH": f"{self.venv / 'bin'}:{os.environ['PATH']}", **extra}
+
+    def run(self, *cmd: str, cwd: Path | None = None, **env: str) -> subprocess.CompletedProcess:
+        return subprocess.run(list(cmd), cwd=cwd or self.home, env=self.env(**env), capture_output=True, text=True,
+                              timeout=600, user=self.uid, group=self.uid and pwd.getpwuid(self.uid).pw_gid)
+
+    def files(self) -> list[str]:
+        return sorted(str(p.relative_to(self.site)) for p in self.site.rglob("*"))
+
+
+def sources(dest: Path) -> None:
+    """The files ``COPY . .`` takes into the build stage: the checkout less what git ignores."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT,
+                            capture_output=True, text=True, check=True).stdout.split("\0")
+    for name in filter(None, listed):
+        if (ROOT / name).is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, dest / name)
+
+
+def shell(command: str, wheels: Path, venv: Path, cwd: Path) -> None:
+    command = command.replace("/wheels", str(wheels)).replace(" --no-cache-dir", "")
+    env = {**os.environ, "PATH": f"{venv / 'bin'}:{os.environ['PATH']}"}
+    env.pop("PYTHONPATH", None)
+    done = subprocess.run(["bash", "-c", command], cwd=cwd, env=env, capture_output=True, text=True, timeout=1200)
+    assert done.returncode == 0, f"{command}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+
+
+def test_the_tested_commands_are_the_dockerfiles():
+    docker = (ROOT / "Dockerfile").read_text()
+    assert f"RUN {BUILD}" in docker and f"RUN {INSTALL}" in docker
+    final = docker.split("\nFROM ")[-1]            # the image's own stage holds no source folder
+    assert "COPY --from=build /wheels /wheels" in final and "COPY . ." not in final
+    assert "\nUSER jettison" in final
+
+
+def other_user() -> int | None:
+    """A user who does not own the install, as in the image (root here can make one), or None."""
+    if os.geteuid() != 0 or not shutil.which("useradd"):
+        return None
+    try:
+        return pwd.getpwnam(USER).pw_uid
+    except KeyError:
+        subprocess.run(["useradd", "--no-create-home", USER], check=True)
+        return pwd.getpwnam(USER).pw_uid
+
+
+def interpreter(uid: int | None) -> str:
+    """A Python >= 3.11 that user ``uid`` may run: this one, else the system's (this one may live
+    in root's home folder, which other users cannot enter)."""
+    for candidate in filter(None, (sys.executable, "/usr/bin/python3", shutil.which("python3"))):
+        try:
+            if subprocess.run([candidate, "-c", "import sys, venv; assert sys.version_info >= (3, 11)"],
+                              capture_output=True, user=uid).returncode == 0:
+                return candidate
+        except OSError:
+            continue
+    pytest.skip("no Python >= 3.11 that the test user may run")
+
+
+@pytest.fixture(scope="module")
+def installed():
+    base = Path(tempfile.mkdtemp(prefix="jettison-install-"))
+    base.chmod(0o755)
+    src, wheels, home = base / "src", base / "wheels", base / "home"
+    for d in (src, wheels, home):
+        d.mkdir()
+    sources(src)
+    subprocess.run([sys.executable, "-m", "venv", base / "build-venv"], check=True)
+    shell(BUILD, wheels, base / "build-venv", src)
+    uid = other_user()
+    venv = base / "venv"
+    subprocess.run([interpreter(uid), "-m", "venv", venv], check=True)
+    shell(INSTALL, wheels, venv, base)
+    site = next((venv / "lib").glob("python*/site-packages"))
+    if uid is not None:
+        os.chown(home, uid, pwd.getpwuid(uid).pw_gid)
+    for p in [site, *site.rglob("*")]:                 # a read-only install, as a wheel in a system folder
+        p.chmod(stat.S_IMODE(p.lstat().st_mode) & ~0o222) if not p.is_symlink() else None
+    try:
+        yield Install(base, next(wheels.glob("*.whl")), venv, site, home, uid)
+    finally:
+        for p in [site, *site.rglob("*")]:
+            if not p.is_symlink():
+                p.chmod(stat.S_IMODE(p.lstat().st_mode) | 0o200)
+        shutil.rmtree(base, ignore_errors=True)
+
+
+def test_wheel_holds_every_package_and_the_examples_and_nothing_generic(installed):
+    names = zipfile.ZipFile(installed.wheel).namelist()
+    packages = {str(p.parent.relative_to(ROOT)).replace("/", ".") for top in TOP for p in (ROOT / top).rglob("__init__.py")}
+    assert {"core.fused", "api.routers", "jettison.examples"} <= packages
+    for package in packages:
+        assert f"{package.replace('.', '/')}/__init__.py" in names, f"wheel lacks {package}"
+    examples = sorted(p.name for p in (ROOT / "jettison" / "examples").glob("*.yaml"))
+    assert examples and all(f"jettison/examples/{e}" in names for e in examples)
+    tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
+    assert tops == set(TOP), f"top-level names in the wheel: {sorted(tops)}"
+
+
+def test_examples_and_a_campaign_from_an_unrelated_folder(installed):
+    before = installed.files()
+    done = installed.run("jettison", "examples", "--out", "ex")
+    assert done.returncode == 0, done.stderr
+    assert (installed.home / "ex" / "stage_skirt.yaml").is_file()
+    done = installed.run("jettison", "run", "ex/stage_skirt.yaml", "-n", "60", "--chunk-size", "30",
+                         "--workers", "1", "--out", "campaign")
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    assert "P(recontact" in done.stdout
+    samples = pq.read_table(installed.home / "campaign" / "samples.parquet")
+    assert samples.num_rows == 60 and samples.column("sample").to_pylist() == list(range(60))
+    assert installed.files() == before                 # nothing written into the install
+    caches = list((installed.home / ".cache" / "jettison").glob("kernel-*/**/*.nbi"))
+    assert caches, "the kernel was not cached in the user's cache folder"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_service_path_from_the_install(installed):
+    """serve, submit and wait, download, and a table read back, all from the installed commands."""
+    installed.run("jettison", "examples", "--out", "ex")
+    doc = yaml.safe_load((installed.home / "ex" / "payload_kickoff.yaml").read_text())
+    doc["sampling"] = {**doc.get("sampling", {}), "samples": 40, "seed": 3}
+    scenario = installed.home / "small.yaml"
+    scenario.write_text(yaml.safe_dump(doc))
+    os.chmod(scenario, 0o644)
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    env = installed.env(JETTISON_DATA_DIR=str(installed.home / "data"), JETTISON_WORKERS="1",
+                        JETTISON_API_TOKEN="install-test")
+    log = installed.base / "serve.log"
+    with open(log, "w") as out:
+        server = subprocess.Popen(["jettison", "serve", "--port", str(port)], cwd=installed.home, env=env,
+                                  stdout=out, stderr=subprocess.STDOUT, user=installed.uid,
+                                  group=installed.uid and pwd.getpwuid(installed.uid).pw_gid)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(f"{url}/healthz", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                time.sleep(0.5)
+        else:
+            pytest.fail("the installed service did not come up:\n" + log.read_text()[-3000:])
+        done = installed.run("jettison", "submit", "small.yaml", "--server", url, "--wait",
+                             JETTISON_API_TOKEN="install-test")
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:] + log.read_text()[-3000:]
+        cid = done.stdout.split()[1]
+        done = installed.run("jettison", "download", cid, "--server", url, "--out", "dl",
+                             JETTISON_API_TOKEN="install-test")
+        assert done.returncode == 0, done.stderr
+        table = pq.read_table(installed.home / "dl" / "samples.parquet")
+        assert table.num_rows == 40 and set(table.column("status").to_pylist()) <= {"ok", "failed"}
+        assert pq.read_table(installed.home / "dl" / "summary.parquet").num_rows > 0
+    finally:
+        server.terminate()
+        try:
+            server.wait(30)
+        except subprocess.TimeoutExpired:
+            server.kill()
