@@ -1,6 +1,7 @@
 """Campaign layer overhead: `jettison run` on local dask workers against the core in one process.
 
     python bench/campaign.py [--samples 100000] [--small 10000] [--chunk-size 1024] [--workers 2]
+                             [--rare-runs 20] [--only-rare]
 
 Scenario: examples/stage_skirt.yaml with its dispersions. In one run it measures
 
@@ -13,18 +14,30 @@ Scenario: examples/stage_skirt.yaml with its dispersions. In one run it measures
 and prints the campaign's rate per worker as a fraction of the core's rate (target >= 0.85), with
 the peak resident memory of this process and of each worker for both sizes (flat in N: chunks go
 to disk as they finish and the final tables are streamed).
+
+3. rare events: subset simulation (1000 samples per level, p0 = 0.1) of the closed-form scenario
+   of ``tests.helpers.sphere_gap`` at P(recontact) = 1e-5, repeated over ``rare-runs`` seeds: the
+   simulations it used and the coefficient of variation of its estimates, against the
+   ``(1 - p) / (p cov^2)`` samples crude Monte Carlo needs for the same coefficient of variation.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# Run as a script, this file's folder is first on sys.path and the script's own name would
+# shadow the `campaign` package: put the checkout's root there instead (it also holds `tests`).
+sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 import argparse
 import resource
 import shutil
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 
 from campaign import driver
 from campaign.sampling import Design
@@ -62,13 +75,43 @@ def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float]]:
         shutil.rmtree(out, ignore_errors=True)
 
 
+def subset_vs_crude(runs: int, p: float = 1e-5) -> None:
+    from scipy.stats import norm
+
+    from campaign.compute import InProcess
+    from scenario.validation import validate
+    from tests.helpers import sphere_gap
+    estimates, sims = [], []
+    t = time.perf_counter()
+    for seed in range(runs):
+        out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
+        try:
+            driver.run(validate(sphere_gap(-norm.ppf(p), seed=seed)), out, InProcess(), chunk_size=4096)
+            r = next(x for x in pq.read_table(out / "probabilities.parquet").to_pylist() if x["event"] == "recontact")
+        finally:
+            shutil.rmtree(out, ignore_errors=True)
+        estimates.append(r["p"])
+        sims.append(r["n"])
+    est = np.array(estimates)
+    cov = est.std(ddof=1) / p
+    crude = (1 - p) / (p * cov**2)
+    print(f"subset simulation at p = {p:g} ({runs} seeds, {time.perf_counter() - t:.1f} s): mean estimate"
+          f" {est.mean():.3g}, coefficient of variation {cov:.2f} (measured over the seeds), {np.mean(sims):.0f}"
+          f" simulations per estimate; crude Monte Carlo needs {crude:.3g} samples for the same coefficient of"
+          f" variation ({crude / np.mean(sims):.0f}x more), and {100 / p:.3g} for 0.1")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--small", type=int, default=10_000)
     ap.add_argument("--chunk-size", type=int, default=1024)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--rare-runs", type=int, default=20)
+    ap.add_argument("--only-rare", action="store_true", help="only part 3, the rare-event comparison")
     args = ap.parse_args()
+    if args.only_rare:
+        return subset_vs_crude(args.rare_runs)
     base = load(examples.path("stage_skirt.yaml"))
 
     core_rate(base, 64)                               # warm-up: imports, caches
@@ -86,6 +129,7 @@ def main() -> None:
               f" worker {max(mem):.0f} MiB")
     (n1, *_, w1), (n2, *_, w2) = rows
     print(f"worker peak memory ratio N={n2} / N={n1}: {w2 / w1:.2f} (flat = 1)")
+    subset_vs_crude(args.rare_runs)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@
 so memory grows with the columns of one metric, not with the whole table.
 
 Statistics are over the samples with status ``ok`` (sample 0, the nominal, included): ``n``
-counts those with a finite value of the metric, ``n_failed`` the failed samples.
+counts those with a finite value of the metric, ``n_failed`` the failed samples. In a subset
+simulation campaign they are over the unconditional samples only (the nominal and level 0, the
+first ``scope`` rows: the chain levels' samples are conditional on small clearances), and the
+``recontact`` row of ``probabilities`` is the subset estimate (``campaign.subset``).
 """
 
 from __future__ import annotations
@@ -22,7 +25,10 @@ import pyarrow.parquet as pq
 
 from campaign import parquet
 from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, describe, ranks, spearman
+from campaign.subset import Estimate
 from scenario.schema import Scenario
+
+PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "levels")
 
 
 def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str]) -> Path:
@@ -47,8 +53,12 @@ def metric_names(samples: Path) -> list[str]:
     return [f.name for f in schema if f.name != "sample" and pa.types.is_floating(f.type)]
 
 
-def _ok(samples: Path) -> np.ndarray:
-    return status_ok(pq.read_table(samples, columns=["status"]).column(0))
+def _ok(samples: Path, scope: int | None = None) -> np.ndarray:
+    """``(n,)`` True for the ok rows within the first ``scope`` rows (all rows when None)."""
+    ok = status_ok(pq.read_table(samples, columns=["status"]).column(0))
+    if scope is not None:
+        ok[scope:] = False
+    return ok
 
 
 def status_ok(status: pa.ChunkedArray) -> np.ndarray:
@@ -60,12 +70,13 @@ def _column(path: Path, name: str) -> np.ndarray:
     return pq.read_table(path, columns=[name]).column(0).to_numpy(zero_copy_only=False).astype(float)
 
 
-def summary(samples: Path) -> tuple[dict[str, list], dict[str, str]]:
-    ok = _ok(samples)
+def summary(samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, str]]:
+    ok = _ok(samples, scope)
+    failed = int((~_ok(samples)[:scope]).sum())
     units = units_of(samples)
     rows: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
     for m in metric_names(samples):
-        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": int((~ok).sum()),
+        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": failed,
                  **describe(_column(samples, m)[ok])}
         for c in SUMMARY_COLUMNS:
             rows[c].append(stats[c])
@@ -73,9 +84,9 @@ def summary(samples: Path) -> tuple[dict[str, list], dict[str, str]]:
     return rows, out_units
 
 
-def events(sc: Scenario, samples: Path) -> dict[str, np.ndarray]:
-    """Event name -> ``(n_ok,)`` bool occurrence over the ok samples."""
-    ok = _ok(samples)
+def events(sc: Scenario, samples: Path, scope: int | None = None) -> dict[str, np.ndarray]:
+    """Event name -> ``(n_ok,)`` bool occurrence over the ok samples (of the first ``scope`` rows)."""
+    ok = _ok(samples, scope)
     names = pq.read_schema(samples).names
     limit = sc.criteria.min_clearance
     out = {"recontact": _column(samples, "clearance_min")[ok] < limit}
@@ -89,18 +100,25 @@ def events(sc: Scenario, samples: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def probabilities(sc: Scenario, samples: Path) -> tuple[dict[str, list], dict[str, str]]:
-    rows: dict[str, list] = {c: [] for c in ("event", "k", "n", "p", "ci_low", "ci_high")}
-    for name, hit in events(sc, samples).items():
+def probabilities(sc: Scenario, samples: Path, scope: int | None = None,
+                  estimate: Estimate | None = None) -> tuple[dict[str, list], dict[str, str]]:
+    """A row per event: Clopper-Pearson over the (unconditional) samples, method ``mc``, one
+    level; ``recontact`` from ``estimate`` when the campaign ran subset simulation."""
+    rows: dict[str, list] = {c: [] for c in PROBABILITY_COLUMNS}
+    for name, hit in events(sc, samples, scope).items():
         k, n = int(hit.sum()), len(hit)
         lo, hi = clopper_pearson(k, n)
-        for c, v in zip(rows, (name, k, n, k / n if n else np.nan, float(lo), float(hi)), strict=True):
+        values = (name, k, n, k / n if n else np.nan, float(lo), float(hi), "mc", 1)
+        if name == "recontact" and estimate is not None:
+            e = estimate
+            values = (name, e.hits, e.simulations, e.p, e.ci_low, e.ci_high, "subset", e.levels)
+        for c, v in zip(rows, values, strict=True):
             rows[c].append(v)
     return rows, {c: "" for c in rows}
 
 
-def sensitivity(inputs: Path, samples: Path) -> tuple[dict[str, list], dict[str, str]]:
-    ok = _ok(samples)
+def sensitivity(inputs: Path, samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, str]]:
+    ok = _ok(samples, scope)
     targets = [n for n in pq.read_schema(inputs).names if n != "sample"]
     x = {t: _column(inputs, t)[ok] for t in targets}
     base = {t: ranks(v) for t, v in x.items()}
@@ -122,7 +140,7 @@ def sensitivity(inputs: Path, samples: Path) -> tuple[dict[str, list], dict[str,
 
 
 def _event(row: dict) -> dict[str, Any]:
-    return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high")}
+    return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high", "method", "levels")}
 
 
 def fmt(v) -> str:
@@ -147,6 +165,11 @@ def headline(sc: Scenario, out: Path) -> dict[str, Any]:
     top = sorted((r for r in sens if r["metric"] == "clearance_min" and r["spearman"] == r["spearman"]),
                  key=lambda r: r["abs_rank"])[:5]
     n_total = pq.read_metadata(out / "samples.parquet").num_rows
+    sobol = []
+    if (out / "sobol.parquet").exists():
+        rows = [r for r in pq.read_table(out / "sobol.parquet").to_pylist()
+                if r["metric"] == "clearance_min" and r["ST"] == r["ST"]]
+        sobol = [{k: r[k] for k in ("input", "S1", "ST")} for r in sorted(rows, key=lambda r: -r["ST"])[:5]]
     return {
         "samples": n_total,
         "failed": int(cmin.get("n_failed", 0) or 0),
@@ -155,15 +178,20 @@ def headline(sc: Scenario, out: Path) -> dict[str, Any]:
         "joint_loads_3sigma": loads,
         "overload": {e.split(".", 1)[1]: _event(r) for e, r in probs.items() if e.startswith("overload.")},
         "sensitivity": [{"input": r["input"], "spearman": r["spearman"]} for r in top],
+        "sobol": sobol,
     }
 
 
-def write_statistics(sc: Scenario, out: Path, meta: dict[str, str]) -> None:
-    """``summary``, ``probabilities`` and ``sensitivity`` from ``inputs`` and ``samples``."""
+def write_statistics(sc: Scenario, out: Path, meta: dict[str, str], scope: int | None = None,
+                     estimate: Estimate | None = None) -> None:
+    """``summary``, ``probabilities`` and ``sensitivity`` from ``inputs`` and ``samples`` (their
+    first ``scope`` rows), with the subset ``estimate`` of P(recontact) when there is one."""
     inputs, samples = out / "inputs.parquet", out / "samples.parquet"
-    for name, (cols, units) in (("summary", summary(samples)), ("probabilities", probabilities(sc, samples)),
-                                ("sensitivity", sensitivity(inputs, samples))):
+    for name, (cols, units) in (("summary", summary(samples, scope)),
+                                ("probabilities", probabilities(sc, samples, scope, estimate)),
+                                ("sensitivity", sensitivity(inputs, samples, scope))):
         types = {"n": pa.int64(), "n_failed": pa.int64(), "k": pa.int64(), "abs_rank": pa.int64(),
-                 "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string()}
+                 "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string(),
+                 "method": pa.string(), "levels": pa.int64()}
         parquet.write(out / f"{name}.parquet", parquet.table(cols, units, meta,
                                                              {c: t for c, t in types.items() if c in cols}))

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from campaign import parquet
+from campaign import parquet, subset
 from campaign.columns import history_columns, sample_columns, scenario_meta
 from campaign.sampling import Design
 from core.simulate import simulate
@@ -72,11 +72,90 @@ def run_chunk(plan: Plan, start: int, stop: int) -> Chunk:
                  parquet.table(cols, units, plan.meta, SAMPLE_TYPES))
 
 
-def run_histories(plan: Plan, samples: list[int]) -> pa.Table:
-    """The ``histories`` table of the given samples (the nominal and the worst ones)."""
+def run_histories(plan: Plan, samples: list[int], drawn: dict[str, np.ndarray] | None = None) -> pa.Table:
+    """The ``histories`` table of the given samples (the nominal and the worst ones), with their
+    inputs ``drawn`` (target -> ``(k,)``, in sorted sample order) where the design cannot redraw
+    them from their index (subset simulation's chain samples)."""
     ids = np.asarray(sorted(set(samples)), np.int64)
-    cols, units = simulate_samples(plan.scenario, plan.design.inputs(ids), ids, history=True)
+    cols, units = simulate_samples(plan.scenario, plan.design.inputs(ids) if drawn is None else drawn, ids, history=True)
     return parquet.table(cols, units, plan.meta, {"sample": pa.int64(), "body": pa.string()})
+
+
+@dataclass(frozen=True)
+class ChainTask:
+    """Chains ``chains (C,)`` of a subset level, from their seeds to their ``lengths (C,)``.
+
+    ``xi (C, D)`` are the seeds' standard normal points, ``g (C,)`` their minimum clearances,
+    ``source (C,)`` their sample indices; ``first`` is the sample index of the first new state
+    of ``chains[0]`` (the chains' new states take consecutive indices, chain by chain).
+    """
+
+    level: int
+    threshold: float
+    chains: np.ndarray
+    xi: np.ndarray
+    g: np.ndarray
+    source: np.ndarray
+    lengths: np.ndarray
+    first: int
+
+    @property
+    def stop(self) -> int:
+        return self.first + int(np.sum(self.lengths - 1))
+
+
+@dataclass
+class ChainChunk(Chunk):
+    """The simulated rows of a chain task, and the chains' states step by step (``chain, step,
+    sample`` whose point the state holds, ``g``, ``xi.<k>``)."""
+
+    states: pa.Table
+
+
+def run_chains(plan: Plan, task: ChainTask) -> ChainChunk:
+    """Advance the chains of ``task`` by the modified Metropolis algorithm (``campaign.subset``)."""
+    xi, g, src = task.xi.copy(), task.g.astype(float).copy(), task.source.astype(np.int64).copy()
+    index = task.first + np.concatenate(([0], np.cumsum(task.lengths - 1)[:-1]))   # each chain's first new index
+    states = [_states(task.chains, 0, src, g, xi)]
+    inputs: list[dict[str, Any]] = []
+    samples: list[dict[str, Any]] = []
+    units = in_units = {}
+    for step in range(1, int(task.lengths.max(initial=1))):
+        live = np.flatnonzero(task.lengths > step)
+        cand = subset.propose(xi[live], plan.design.seed, task.level, task.chains[live], step)
+        moved = live[np.any(cand != xi[live], axis=1)]
+        if len(moved):
+            ids = (index[moved] + step - 1).astype(np.int64)
+            drawn = plan.design.from_normal(cand[np.isin(live, moved)])
+            cols, units = simulate_samples(plan.scenario, drawn, ids)
+            inputs.append({"sample": ids, **drawn})
+            in_units = {"sample": "", **{t: unit_of(t) for t in drawn}}
+            samples.append(cols)
+            gc = np.asarray(cols["clearance_min"], float)
+            take = gc <= task.threshold                   # nan (a failed simulation) is rejected
+            xi[moved[take]] = cand[np.isin(live, moved)][take]
+            g[moved[take]] = gc[take]
+            src[moved[take]] = ids[take]
+        states.append(_states(task.chains[live], step, src[live], g[live], xi[live]))
+    if not samples:       # no chain moved: the tables keep their columns (the nominal's, no rows)
+        zero = np.zeros(1, np.int64)
+        drawn = plan.design.inputs(zero)
+        cols, units = simulate_samples(plan.scenario, drawn, zero)
+        inputs.append({"sample": zero[:0], **{t: v[:0] for t, v in drawn.items()}})
+        in_units = {"sample": "", **{t: unit_of(t) for t in drawn}}
+        samples.append({c: v[:0] for c, v in cols.items()})
+    merged_in = {c: _concat([p[c] for p in inputs]) for c in inputs[0]}
+    merged = {c: _concat([p[c] for p in samples]) for c in samples[0]}
+    st = {c: _concat([p[c] for p in states]) for c in states[0]}
+    # rows in sample order (steps were simulated step by step across the chains)
+    return ChainChunk(task.first, task.stop, parquet.table(merged_in, in_units, plan.meta).sort_by("sample"),
+                      parquet.table(merged, units, plan.meta, SAMPLE_TYPES).sort_by("sample"),
+                      parquet.table(st, {c: "m" if c == "g" else "" for c in st}, plan.meta, {"sample": pa.int64()}))
+
+
+def _states(chains: np.ndarray, step: int, src: np.ndarray, g: np.ndarray, xi: np.ndarray) -> dict[str, Any]:
+    return {"chain": chains.astype(np.int64), "step": np.full(len(chains), step, np.int64),
+            "sample": src.astype(np.int64), "g": g.astype(float), **{f"xi.{k}": xi[:, k] for k in range(xi.shape[1])}}
 
 
 def simulate_samples(sc: Scenario, drawn: dict[str, np.ndarray], ids: np.ndarray,

@@ -4,7 +4,10 @@ Directory layout::
 
     DIR/chunks/<design key>/inputs-<start>-<stop>.parquet    one pair per finished chunk
     DIR/chunks/<design key>/samples-<start>-<stop>.parquet
+    DIR/chunks/<design key>/states-<start>-<stop>.parquet    subset simulation: the chains' states
+    DIR/chunks/<design key>-sobol/...                        the Saltelli design of ``sensitivity``
     DIR/{inputs,samples,summary,probabilities,sensitivity,histories}.parquet
+    DIR/sobol.parquet                                        with ``sensitivity: {method: sobol}``
     DIR/headline.json
 
 A chunk file is written under a temporary name and renamed, so what is on disk is finished work.
@@ -21,48 +24,24 @@ campaign ends with exactly that prefix (the same rows whatever the order chunks 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.parquet as pq
 
-from campaign import assemble, parquet
-from campaign.chunk import Chunk, Plan, run_histories
+from campaign import assemble, levels, parquet, sobol
+from campaign.chunk import Plan, run_histories
+from campaign.compute import Cancelled, ChunkRunner, InProcess, Watch, _Tally, compute, ranges
 from campaign.folder import chunk_dir, chunk_files
 from campaign.progress import Progress
 from campaign.statistics import clopper_pearson
 from scenario.schema import Scenario
 
+__all__ = ["Cancelled", "ChunkRunner", "InProcess", "finish", "history_samples", "planned", "ranges", "run"]
+
 WORST_HISTORIES = 5
-
-
-class ChunkRunner(Protocol):
-    def chunks(self, plan: Plan, ranges: list[tuple[int, int]]) -> Iterator[Chunk]: ...
-    def cancel(self) -> None: ...
-    def call(self, fn: Callable, *args: Any) -> Any: ...
-
-
-@dataclass
-class _Tally:
-    """What early stopping needs of one chunk."""
-
-    n_ok: int
-    k: int
-    failed: int
-
-
-def ranges(samples: int, chunk_size: int) -> list[tuple[int, int]]:
-    return [(a, min(a + chunk_size, samples)) for a in range(0, samples, chunk_size)]
-
-
-def _tally(samples: pa.Table, min_clearance: float) -> _Tally:
-    ok = assemble.status_ok(samples.column("status"))
-    cmin = samples.column("clearance_min").to_numpy(zero_copy_only=False)
-    return _Tally(int(ok.sum()), int(np.sum(ok & (cmin < min_clearance))), int((~ok).sum()))
 
 
 def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 1024,
@@ -78,50 +57,29 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
     """
     out = Path(out)
     plan = Plan.of(sc, campaign_id)
-    folder = chunk_dir(out, plan.design_key)
-    folder.mkdir(parents=True, exist_ok=True)
-    todo, tallies = [], {}
-    for a, b in ranges(sc.sampling.samples, chunk_size):
-        fi, fs = chunk_files(folder, a, b)
-        if fi.exists() and fs.exists():
-            tallies[a] = t = _tally(pq.read_table(fs, columns=["status", "clearance_min"]), sc.criteria.min_clearance)
-            if on_chunk:
-                on_chunk(a, b, t.n_ok, t.failed)
-        else:
-            todo.append((a, b))
-    prog = Progress(sc.sampling.samples, done=sum(t.n_ok + t.failed for t in tallies.values()),
-                    failed=sum(t.failed for t in tallies.values()))
-    if on_progress:
-        on_progress(prog)
-    stop_at = _prefix_end(tallies, chunk_size, ci_width)
-    if should_stop is not None and should_stop():
-        raise Cancelled(f"campaign {plan.campaign_id} cancelled before it started")
-    if stop_at is None and todo:
-        for chunk in runner.chunks(plan, todo):
-            fi, fs = chunk_files(folder, chunk.start, chunk.stop)
-            parquet.write(fi, chunk.inputs)
-            parquet.write(fs, chunk.samples)
-            t = _tally(chunk.samples, sc.criteria.min_clearance)
-            tallies[chunk.start] = t
-            if on_chunk:
-                on_chunk(chunk.start, chunk.stop, t.n_ok, t.failed)
-            prog.done += t.n_ok + t.failed
-            prog.failed += t.failed
-            if on_progress:
-                on_progress(prog)
-            if should_stop is not None and should_stop():
-                runner.cancel()
-                raise Cancelled(f"campaign {plan.campaign_id} cancelled after {prog.done} samples")
-            stop_at = _prefix_end(tallies, chunk_size, ci_width)
-            if stop_at is not None:
-                runner.cancel()
-                break
-    used = [(a, b) for a, b in ranges(sc.sampling.samples, chunk_size) if stop_at is None or b <= stop_at]
-    return finish(sc, out, plan, used, runner)
+    watch = Watch(plan, runner, Progress(planned(sc)), on_progress, should_stop, on_chunk)
+    estimate = None
+    if sc.sampling.method == "subset":
+        estimate, used = levels.run(plan, out, chunk_size, watch)
+    else:
+        stop_at: list[int] = []
+
+        def enough(tallies: dict[int, _Tally]) -> bool:
+            end = _prefix_end(tallies, chunk_size, ci_width)
+            if end is not None:
+                stop_at.append(end)
+            return end is not None
+
+        compute(plan, chunk_dir(out, plan.design_key), ranges(sc.sampling.samples, chunk_size), watch, enough)
+        used = [(a, b) for a, b in ranges(sc.sampling.samples, chunk_size) if not stop_at or b <= stop_at[0]]
+    design = sobol.run(plan, out, chunk_size, watch) if sc.sensitivity is not None else None
+    return finish(sc, out, plan, used, runner, estimate, design)
 
 
-class Cancelled(Exception):
-    """The campaign was asked to stop; its finished chunks stay on disk."""
+def planned(sc: Scenario) -> int:
+    """Simulations a campaign plans from the start (subset simulation adds its levels' as it goes)."""
+    main = levels.planned(sc) if sc.sampling.method == "subset" else sc.sampling.samples
+    return main + sobol.simulations(sc)
 
 
 def _prefix_end(tallies: dict[int, _Tally], chunk_size: int, ci_width: float | None) -> int | None:
@@ -140,17 +98,28 @@ def _prefix_end(tallies: dict[int, _Tally], chunk_size: int, ci_width: float | N
     return None
 
 
-def finish(sc: Scenario, out: Path, plan: Plan, used: Iterable[tuple[int, int]], runner: ChunkRunner) -> dict[str, Any]:
-    """Assemble the final tables from the chunk files of ``used`` and run the histories."""
+
+
+
+def finish(sc: Scenario, out: Path, plan: Plan, used: Iterable[tuple[int, int]], runner: ChunkRunner,
+           estimate: levels.Estimate | None = None, sobol_spans: list[tuple[int, int]] | None = None) -> dict[str, Any]:
+    """Assemble the final tables from the chunk files of ``used`` (and of the Sobol' design's
+    ``sobol_spans``) and run the histories."""
     folder = chunk_dir(out, plan.design_key)
     used = list(used)
     meta = dict(plan.meta)
-    if used[-1][1] != sc.sampling.samples:     # early stop: the files say how many samples they hold
+    if estimate is None and used[-1][1] != sc.sampling.samples:   # early stop: the files say how many they hold
         meta["samples_planned"] = str(sc.sampling.samples)
     assemble.concatenate([chunk_files(folder, a, b)[0] for a, b in used], out / "inputs.parquet", meta)
     samples = assemble.concatenate([chunk_files(folder, a, b)[1] for a, b in used], out / "samples.parquet", meta)
-    assemble.write_statistics(sc, out, meta)
-    parquet.write(out / "histories.parquet", runner.call(run_histories, plan, history_samples(samples)))
+    # subset simulation: statistics of the unconditional samples only (the nominal and level 0)
+    scope = None if estimate is None else sc.sampling.samples + 1
+    assemble.write_statistics(sc, out, meta, scope, estimate)
+    if sobol_spans is not None:
+        sobol.write(sc, out, plan, sobol_spans, meta)
+    worst = history_samples(samples)
+    drawn = None if estimate is None else levels.inputs_of(out / "inputs.parquet", sorted(set(worst)))
+    parquet.write(out / "histories.parquet", runner.call(run_histories, plan, worst, drawn))
     head = assemble.headline(sc, out)
     (out / "headline.json").write_text(json.dumps(head, indent=1, default=float))
     return head

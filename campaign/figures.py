@@ -78,6 +78,23 @@ def tornado(sens: pd.DataFrame, metric: str, top: int = 10) -> Figure:
     return fig
 
 
+def sobol_bars(sob: pd.DataFrame, metric: str, top: int = 10) -> Figure:
+    """First-order and total Sobol' indices of ``metric`` with their 95 % intervals, largest
+    total index on top."""
+    rows = sob[(sob.metric == metric) & sob.ST.notna()].nlargest(top, "ST")[::-1]
+    fig, (ax,) = _fig(1, 1, height=0.45 * max(len(rows), 5) + 1.2, width=8.0)
+    y = np.arange(len(rows))
+    for shift, col, color, label in ((-0.2, "S1", BLUE, "first order S1"), (0.2, "ST", RED, "total ST")):
+        err = np.abs(np.stack([rows[col] - rows[f"{col}_ci_low"], rows[f"{col}_ci_high"] - rows[col]]))
+        ax.barh(y + shift, rows[col], height=0.38, xerr=err, color=color, label=label, capsize=2)
+    ax.set_yticks(y, rows.input)
+    ax.set_xlim(min(0.0, float(rows.S1.min()) if len(rows) else 0.0) - 0.05, 1.1)
+    ax.set_xlabel("Sobol' index (share of the variance)")
+    ax.set_title(f"Variance-based sensitivity of {metric}")
+    ax.legend(fontsize=8)
+    return fig
+
+
 def scatter(inputs: pd.DataFrame, samples: pd.DataFrame, drivers: list[str], limit: float) -> Figure:
     """Minimum clearance against its strongest inputs, recontacts in red."""
     fig, axes = _fig(1, max(len(drivers), 1))

@@ -8,6 +8,13 @@ from __future__ import annotations
 from pathlib import Path
 
 TABLES = ("inputs", "samples", "summary", "probabilities", "sensitivity", "histories")
+# written when the scenario asks for them: sobol with ``sensitivity: {method: sobol}`` (SPEC 15)
+OPTIONAL_TABLES = ("sobol",)
+
+
+def tables_of(request: dict) -> tuple[str, ...]:
+    """The tables a finished campaign of the scenario document ``request`` holds."""
+    return TABLES + (("sobol",) if request.get("sensitivity") else ())
 
 
 def chunk_dir(out: Path, design_key: str) -> Path:

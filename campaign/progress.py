@@ -14,6 +14,8 @@ class Progress:
     done: int = 0
     failed: int = 0
     started: float = field(default_factory=time.monotonic)
+    level: int | None = None           # subset simulation: the level being sampled
+    threshold: float | None = None     # and the clearance_min its samples stay below (m)
 
     @property
     def rate(self) -> float:

@@ -61,6 +61,9 @@ def campaign_figures(sc: Scenario, out: Path) -> dict[str, Figure]:
     samples = pd.read_parquet(out / "samples.parquet")
     inputs = pd.read_parquet(out / "inputs.parquet")
     sens = pd.read_parquet(out / "sensitivity.parquet")
+    sob = pd.read_parquet(out / "sobol.parquet") if (out / "sobol.parquet").exists() else None
+    if sc.sampling.method == "subset":     # the distributions of the unconditional samples only
+        samples, inputs = samples[samples["sample"] <= sc.sampling.samples], inputs[inputs["sample"] <= sc.sampling.samples]
     ok = samples.status == "ok"
     figs: dict[str, Figure] = {}
     for c in sc.clearance:
@@ -75,6 +78,8 @@ def campaign_figures(sc: Scenario, out: Path) -> dict[str, Figure]:
         for metric in ["clearance_min"] + [f"{k}.{j.name}" for j in sc.joints for k in ("joint_force_max", "joint_moment_max")]:
             if (sens.metric == metric).any():
                 figs[f"sensitivity_{metric}"] = figures.tornado(sens, metric)
+            if sob is not None and (sob.metric == metric).any():
+                figs[f"sobol_{metric}"] = figures.sobol_bars(sob, metric)
         drivers = sens[(sens.metric == "clearance_min") & sens.spearman.notna()].nsmallest(2, "abs_rank").input.tolist()
         if drivers:
             figs["clearance_vs_inputs"] = figures.scatter(inputs, samples, drivers, sc.criteria.min_clearance)
@@ -83,7 +88,9 @@ def campaign_figures(sc: Scenario, out: Path) -> dict[str, Figure]:
 
 
 def _event_text(e: dict) -> str:
-    return f"{fmt(e['p'])} ({e['k']}/{e['n']}), 95% CI [{fmt(e['ci_low'])}, {fmt(e['ci_high'])}]"
+    how = (f"subset simulation, {e['n']} simulations, {e['levels']} levels" if e.get("method") == "subset"
+           else f"{e['k']}/{e['n']}")
+    return f"{fmt(e['p'])} ({how}), 95% CI [{fmt(e['ci_low'])}, {fmt(e['ci_high'])}]"
 
 
 def headline_rows(sc: Scenario, head: dict) -> list[tuple[str, str]]:
@@ -104,6 +111,14 @@ def headline_rows(sc: Scenario, head: dict) -> list[tuple[str, str]]:
         if j.name in head["overload"]:
             rows.append((f"P(overload {j.name})", _event_text(head["overload"][j.name])))
     return rows
+
+
+def sampling_text(sc: Scenario) -> str:
+    s = sc.sampling
+    text = f"{s.method}, seed {s.seed}" + (f", {s.samples} per level, p0 {s.seed_fraction:g}" if s.method == "subset" else "")
+    if sc.sensitivity is not None:
+        text += f"; Sobol' indices from Saltelli's design of {sc.sensitivity.samples} base rows"
+    return text
 
 
 def _table(rows, header=None) -> str:
@@ -137,7 +152,7 @@ td,th{{border:1px solid #bbb;padding:3px 8px;text-align:left}}img{{max-width:100
 {''.join(sections)}
 <h2>Scenario</h2>
 {_table([("name", sc.name), ("campaign", meta.get("campaign_id", "")), ("scenario sha256", meta.get("scenario_sha256", "")),
-         ("software version", meta.get("version", "")), ("sampling", f"{sc.sampling.method}, seed {sc.sampling.seed}")])}
+         ("software version", meta.get("version", "")), ("sampling", sampling_text(sc))])}
 <h3>Dispersions</h3>
 {_table(disp, ("target", "distribution", "parameters"))}
 </body></html>

@@ -13,6 +13,14 @@ The inputs of sample ``i`` depend only on the scenario, the seed, the method and
      of sample ``i`` is ``(perm_d[i - 1] + v) / (n - 1)`` with one permutation per dimension
      (seeded by ``SeedSequence(seed, spawn_key=(LHS_KEY, d))``) and ``v`` the sample's
      ``random`` draw. Extending an lhs campaign changes its strata, hence its inputs.
+   - ``subset``: level 0 of subset simulation is samples ``1 .. n``, drawn as ``random`` draws
+     them; the later levels' samples come from Markov chains in the standard normal space of the
+     inputs (``campaign.subset``), mapped to values by :meth:`Design.from_normal`;
+   - ``saltelli`` (the design of ``sensitivity: {method: sobol}``, not a ``sampling.method``): row
+     ``i = j (D + 2) + k`` of Saltelli's design of ``N`` base rows, in SALib's order: ``k = 0`` is
+     row ``j`` of A, ``k = 1 .. D`` row ``j`` of A with column ``k - 1`` from B, ``k = D + 1`` row
+     ``j`` of B; A and B are the two halves of point ``j`` of a scrambled ``2D``-dimensional
+     Sobol' sequence seeded by ``SeedSequence(seed, spawn_key=(SALTELLI_KEY,))``. No nominal row.
 2. correlations: ``z = Phi^-1(u)`` is multiplied by the Cholesky factor of the correlation
    matrix and mapped back with ``Phi`` (a Gaussian copula; marginals are kept exactly);
 3. each coordinate through its distribution's inverse CDF gives the offset; the value is
@@ -20,7 +28,7 @@ The inputs of sample ``i`` depend only on the scenario, the seed, the method and
    the opposite of its nominal when ``u < p``. ``lognormal`` offsets are ``exp(mu + sigma z)``
    (positive, e.g. a delay); ``choice`` picks one of its ``values`` as the offset.
 
-Sample 0 is the nominal scenario.
+Sample 0 is the nominal scenario (but in the saltelli design).
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ from scenario.schema import Bernoulli, Choice, Dispersion, Lognormal, Normal, Sc
 
 SOBOL_KEY = 2**32 - 1
 LHS_KEY = 2**32 - 2
+SALTELLI_KEY = 2**32 - 3
 _EDGE = 2.0**-54   # keeps u inside (0, 1) so that Phi^-1(u) stays finite
 
 
@@ -59,15 +68,40 @@ class Design:
         return cls(tuple(sc.dispersions), tuple(known[d.target] for d in sc.dispersions), chol,
                    sc.sampling.method, sc.sampling.seed, sc.sampling.samples)
 
+    @classmethod
+    def saltelli(cls, sc: Scenario) -> Design:
+        """Saltelli's design of ``sc.sensitivity.samples`` base rows (``rows`` = N (D + 2))."""
+        d = cls.of(sc)
+        assert sc.sensitivity is not None
+        return cls(d.dispersions, d.nominal, d.chol, "saltelli", sc.sampling.seed, sc.sensitivity.samples)
+
     @property
     def targets(self) -> list[str]:
         return [d.target for d in self.dispersions]
 
+    @property
+    def rows(self) -> int:
+        """How many sample indices the design has: ``0 .. rows - 1``."""
+        if self.method == "subset":
+            return self.samples + 1                       # the nominal and level 0
+        if self.method == "saltelli":
+            return self.samples * (len(self.dispersions) + 2)
+        return self.samples
+
     def unit_points(self, samples: np.ndarray) -> np.ndarray:
-        """``(k, D)`` points of the unit cube of the sample indices ``samples (k,)`` (all >= 1)."""
+        """``(k, D)`` points of the unit cube of the sample indices ``samples (k,)`` (all >= 1,
+        but in the saltelli design)."""
         D = len(self.dispersions)
         if self.method == "sobol":
-            return _sobol(self.seed, D, samples)
+            return _sobol(self.seed, D, samples - 1, SOBOL_KEY)
+        if self.method == "saltelli":
+            j, k = np.divmod(samples, D + 2)
+            base = _sobol(self.seed, 2 * D, j, SALTELLI_KEY)
+            u = base[:, :D].copy()
+            u[k == D + 1] = base[k == D + 1, D:]
+            mixed = np.flatnonzero((k >= 1) & (k <= D))
+            u[mixed, k[mixed] - 1] = base[mixed, D + k[mixed] - 1]
+            return u
         u = np.stack([_random(self.seed, i, D) for i in samples]) if len(samples) else np.zeros((0, D))
         if self.method == "lhs":
             n = self.samples - 1
@@ -81,11 +115,27 @@ class Design:
         Returns target path -> ``(k,)`` array (float64, bool for bernoulli targets).
         """
         samples = np.asarray(samples, np.int64)
-        if np.any(samples < 0) or np.any(samples >= self.samples):
-            raise ValueError(f"sample indices must lie in [0, {self.samples})")
-        dispersed = samples > 0
+        if np.any(samples < 0) or np.any(samples >= self.rows):
+            raise ValueError(f"sample indices must lie in [0, {self.rows})")
+        dispersed = samples > 0 if self.method != "saltelli" else np.ones(len(samples), bool)
         u = np.full((len(samples), len(self.dispersions)), 0.5)
         u[dispersed] = np.clip(self.unit_points(samples[dispersed]), _EDGE, 1.0 - _EDGE)
+        return self._values(u, dispersed)
+
+    def normal_scores(self, samples: np.ndarray) -> np.ndarray:
+        """``(k, D)`` independent standard normal scores of the dispersed ``samples (k,)``, the
+        point :meth:`from_normal` maps to the same inputs (before the copula)."""
+        return ndtri(np.clip(self.unit_points(np.asarray(samples, np.int64)), _EDGE, 1.0 - _EDGE))
+
+    def from_normal(self, xi: np.ndarray) -> dict[str, np.ndarray]:
+        """Inputs of the points ``xi (k, D)`` of the independent standard normal space (the
+        space of subset simulation's chains); correlations enter through the same copula."""
+        xi = np.atleast_2d(np.asarray(xi, float))
+        return self._values(np.clip(ndtr(xi), _EDGE, 1.0 - _EDGE), np.ones(len(xi), bool))
+
+    def _values(self, u: np.ndarray, dispersed: np.ndarray) -> dict[str, np.ndarray]:
+        """Target path -> ``(k,)`` values of the unit points ``u (k, D)``; rows not ``dispersed``
+        take the nominal values."""
         if self.chol is not None:
             u[dispersed] = np.clip(ndtr(ndtri(u[dispersed]) @ self.chol.T), _EDGE, 1.0 - _EDGE)
         out = {}
@@ -127,23 +177,28 @@ def _random(seed: int, sample: int, D: int) -> np.ndarray:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(sample),))).random(D)
 
 
-def _sobol(seed: int, D: int, samples: np.ndarray) -> np.ndarray:
-    """Sobol' points ``samples - 1``, read in runs of consecutive indices."""
-    out = np.empty((len(samples), D))
-    if D == 0 or len(samples) == 0:
+def sobol_engine(seed: int, D: int, key: int) -> qmc.Sobol:
+    """The scrambled Sobol' sequence of a design (SALib builds Saltelli's design from the same)."""
+    return qmc.Sobol(D, scramble=True, seed=np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key,))))
+
+
+def _sobol(seed: int, D: int, points: np.ndarray, key: int) -> np.ndarray:
+    """Sobol' points ``points (k,)`` (0-based, repeats allowed), read in runs of consecutive indices."""
+    out = np.empty((len(points), D))
+    if D == 0 or len(points) == 0:
         return out
-    order = np.argsort(samples, kind="stable")
-    s = samples[order] - 1
-    breaks = np.flatnonzero(np.diff(s) != 1) + 1
+    order = np.argsort(points, kind="stable")
+    s = points[order]
+    breaks = np.flatnonzero(np.diff(s) > 1) + 1
     for run in np.split(np.arange(len(s)), breaks):
-        engine = qmc.Sobol(D, scramble=True, seed=np.random.default_rng(
-            np.random.SeedSequence(seed, spawn_key=(SOBOL_KEY,))))
+        engine = sobol_engine(seed, D, key)
         if s[run[0]] > 0:          # scipy's fast_forward(0) underflows
             engine.fast_forward(int(s[run[0]]))
         with warnings.catch_warnings():
             # balance holds for the whole campaign, not for one chunk of it
             warnings.simplefilter("ignore", UserWarning)
-            out[order[run]] = engine.random(len(run))
+            drawn = engine.random(int(s[run[-1]] - s[run[0]]) + 1)
+        out[order[run]] = drawn[s[run] - s[run[0]]]
     return out
 
 

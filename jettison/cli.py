@@ -91,17 +91,21 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from campaign import driver
-    from campaign.folder import TABLES
+    from campaign.folder import tables_of
     from jettison.progress import Bar
     from workers.cluster import Executor, connect
 
     sc = with_sampling(load(args.scenario), args.samples, args.seed)
+    if args.ci_width is not None and sc.sampling.method == "subset":
+        print("jettison run: --ci-width stops a Monte-Carlo campaign early; subset simulation runs its levels to the"
+              " criterion", file=sys.stderr)
+        return USAGE_ERROR
     out = Path(args.out or f"out/{sc.name}")
     with connect(args.scheduler, args.workers) as client:
         head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size,
                             ci_width=args.ci_width, on_progress=Bar())
     print(headline_text(sc, head))
-    print(f"wrote {', '.join(t + '.parquet' for t in TABLES)} in {out}")
+    print(f"wrote {', '.join(t + '.parquet' for t in tables_of(sc.model_dump()))} in {out}")
     return 0
 
 
@@ -121,8 +125,10 @@ def headline_text(sc, head: dict) -> str:
     r = head["recontact"]
     c = head["clearance_min"]
     lines = [f"campaign {sc.name!r}: {head['samples']} samples, {head['failed']} failed",
-             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {fmt(r['p'])}  ({r['k']}/{r['n']}),"
-             f" 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]",
+             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {fmt(r['p'])}  ("
+             + (f"subset simulation: {r['n']} simulations, {r['levels']} levels" if r.get("method") == "subset"
+                else f"{r['k']}/{r['n']}")
+             + f"), 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]",
              f"  clearance_min  p0.135 {fmt(c['p0_135'])} m   p50 {fmt(c['p50'])} m   min {fmt(c['min'])} m"]
     for joint, loads in head["joint_loads_3sigma"].items():
         lines.append(f"  3-sigma (p99.865) {joint}: force {fmt(loads.get('joint_force_p99_865'))} N,"
@@ -130,6 +136,9 @@ def headline_text(sc, head: dict) -> str:
     if head["sensitivity"]:
         lines.append("  clearance_min is most sensitive to: " + ", ".join(
             f"{s['input']} ({s['spearman']:+.2f})" for s in head["sensitivity"][:3]))
+    if head.get("sobol"):
+        lines.append("  clearance_min variance (Sobol' total ST / first-order S1): " + ", ".join(
+            f"{s['input']} {s['ST']:.2f} / {s['S1']:.2f}" for s in head["sobol"][:3]))
     return "\n".join(lines)
 
 

@@ -29,7 +29,9 @@ class Bar:
         fill = int(frac * self.width)
         rate = p.rate
         eta = (p.total - p.done) / rate if rate > 0 else float("inf")
-        text = (f"[{'#' * fill}{'.' * (self.width - fill)}] {p.done}/{p.total} samples, {p.failed} failed, "
+        level = "" if p.level is None else (f"level {p.level}" + (
+            f" (clearance_min <= {p.threshold:.4g} m)" if p.threshold is not None else "") + ", ")
+        text = (f"[{'#' * fill}{'.' * (self.width - fill)}] {level}{p.done}/{p.total} samples, {p.failed} failed, "
                 f"{rate:.1f}/s, ETA {_clock(eta) if eta != float('inf') else '?'}")
         self.stream.write(("\r" + text) if self.tty else text + "\n")
         if self.tty and p.done >= p.total:

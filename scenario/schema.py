@@ -545,9 +545,23 @@ class Correlation(Strict):
 
 
 class Sampling(Strict):
-    method: Literal["random", "lhs", "sobol"] = "random"
-    samples: Annotated[int, Field(ge=1)] = 1000
+    method: Literal["random", "lhs", "sobol", "subset"] = "random"
+    samples: Annotated[int, Field(ge=1)] = 1000       # subset: samples per level
     seed: Annotated[int, Field(ge=0)] = 0
+    # subset: the fraction of a level kept as seeds (default 0.1; absent for the other methods, so
+    # their documents, hashes and chunk folders are what they were)
+    p0: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
+
+    @property
+    def seed_fraction(self) -> float:
+        return 0.1 if self.p0 is None else self.p0
+
+
+class Sensitivity(Strict):
+    """Variance-based (Sobol') indices from Saltelli's design of ``samples`` base rows."""
+
+    method: Literal["sobol"] = "sobol"
+    samples: Annotated[int, Field(ge=2)] = 1024
 
 
 class Scenario(Strict):
@@ -564,3 +578,4 @@ class Scenario(Strict):
     dispersions: list[Dispersion] = []
     correlations: list[Correlation] = []
     sampling: Sampling = Sampling()
+    sensitivity: Sensitivity | None = None

@@ -128,6 +128,21 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
                                             f" limit of {max_steps}"))
     if sc.sampling.samples > max_samples:
         out.append(Problem("sampling.samples", f"{sc.sampling.samples} is over the limit of {max_samples}"))
+    dispersed = [d for d in sc.dispersions if d.distribution != "bernoulli"]
+    if sc.sampling.method == "subset":
+        if not dispersed:
+            out.append(Problem("sampling.method", "subset simulation needs at least one dispersion other than bernoulli"))
+        seeds = sc.sampling.seed_fraction * sc.sampling.samples
+        if not 1 <= round(seeds) < sc.sampling.samples:
+            out.append(Problem("sampling.p0", f"p0 * samples = {seeds:g} seeds: needs"
+                                              " at least 1 and fewer than the samples of a level"))
+    if sc.sensitivity is not None:
+        if not sc.dispersions:
+            out.append(Problem("sensitivity", "Sobol' indices need at least one dispersion"))
+        elif sc.sensitivity.samples * (len(sc.dispersions) + 2) > max_samples:
+            out.append(Problem("sensitivity.samples", f"{sc.sensitivity.samples} x (dispersions + 2) ="
+                                                      f" {sc.sensitivity.samples * (len(sc.dispersions) + 2)}"
+                                                      f" simulations is over the limit of {max_samples}"))
     return out
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import httpx
 
-from campaign.folder import TABLES
+from campaign.folder import OPTIONAL_TABLES, TABLES
 from scenario.problems import Problem, ScenarioError
 
 DEFAULT_SERVER = "http://127.0.0.1:8000"
@@ -69,8 +69,9 @@ class Client:
                 return st
             time.sleep(every)
 
-    def download(self, cid: str, out: str | Path, tables: tuple[str, ...] = TABLES) -> list[Path]:
-        """Stream each table to ``out/<table>.parquet`` (temporary name, then rename)."""
+    def download(self, cid: str, out: str | Path, tables: tuple[str, ...] = TABLES + OPTIONAL_TABLES) -> list[Path]:
+        """Stream each table to ``out/<table>.parquet`` (temporary name, then rename); an optional
+        table the campaign does not hold (404) is skipped."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         written = []
@@ -78,6 +79,9 @@ class Client:
             target = out / f"{t}.parquet"
             tmp = target.with_name(f".{target.name}.part")
             with self.http.stream("GET", f"/campaigns/{cid}/{t}.parquet") as r:
+                if r.status_code == 404 and t in OPTIONAL_TABLES:
+                    r.read()
+                    continue
                 if r.status_code >= 400:
                     r.read()
                     self._check(r)

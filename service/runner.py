@@ -102,7 +102,7 @@ class Runner:
             fields["headline"] = driver.run(
                 sc, campaign_dir(self.settings, cid), self._active[cid], chunk_size=self.settings.chunk_size,
                 campaign_id=cid, should_stop=lambda: self._should_stop(cid),
-                on_progress=lambda p: self.store.progress(cid, p.done, p.failed),
+                on_progress=lambda p: self.store.progress(cid, p.done, p.failed, p.total),
                 on_chunk=lambda a, b, n_ok, n_failed: self.store.chunk_done(cid, a, b, n_ok, n_failed))
         except driver.Cancelled:
             event = Event.cancel

@@ -207,9 +207,11 @@ class Store:
                 self._apply(db, cid, Event.cancel, {"cancel_requested": 1})
         return self.get(cid, deleted=True)
 
-    def progress(self, cid: str, done: int, failed: int) -> None:
+    def progress(self, cid: str, done: int, failed: int, total: int | None = None) -> None:
+        """Record the counts; ``total`` grows as subset simulation adds levels."""
         with self._tx() as db:
-            db.execute("update campaigns set done = ?, failed = ? where id = ?", (done, failed, cid))
+            db.execute("update campaigns set done = ?, failed = ?, total = coalesce(?, total) where id = ?",
+                       (done, failed, total, cid))
 
     def chunk_done(self, cid: str, start: int, stop: int, n_ok: int, n_failed: int) -> None:
         with self._tx() as db:

@@ -87,3 +87,21 @@ def kickoff_campaign(samples: int = 400, seed: int = 7, p_fail: float = 0.1, met
     ]
     doc["sampling"] = {"method": method, "samples": samples, "seed": seed}
     return doc
+
+
+def sphere_gap(beta: float, samples: int = 1000, seed: int = 1, method: str = "subset", sigma: float = 0.1,
+               extra: list | None = None) -> dict:
+    """Two still spheres whose surface gap is ``1 + dx`` m, ``dx`` normal with ``sigma``: the
+    minimum clearance is linear in one normal input, so P(clearance_min < 1 - beta sigma) is
+    Phi(-beta) exactly. Body b's mass is dispersed too and does nothing (nothing moves)."""
+    def ball(name: str, x: float) -> dict:
+        return body(name, 100.0, [x, 0.0, 0.0], [10.0, 10.0, 10.0, 0, 0, 0],
+                    geometry=[{"name": "s", "type": "sphere", "center": [x, 0.0, 0.0], "radius": 0.5}])
+
+    return {"name": "sphere-gap", "bodies": [ball("a", 0.0), ball("b", 2.0)],
+            "clearance": [{"name": "gap", "between": ["a.s", "b.s"]}],
+            "criteria": {"min_clearance": 1.0 - beta * sigma},
+            "simulation": {"t_end": 0.002, "dt": 0.001},
+            "dispersions": [{"target": "bodies.b.geometry.s.center[0]", "distribution": "normal", "sigma": sigma},
+                            {"target": "bodies.b.mass", "distribution": "normal", "sigma": 1.0}, *(extra or [])],
+            "sampling": {"method": method, "samples": samples, "seed": seed}}

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 from distributed import Client, LocalCluster, as_completed
 
@@ -44,19 +45,29 @@ class Executor:
         self.client = client
         self.retries = retries
         self._futures: list = []
+        self._shipped: dict[str, Any] = {}    # design key -> the plan's future, kept for the campaign
 
     def chunks(self, plan: Plan, ranges: Sequence[tuple[int, int]]) -> Iterator[Chunk]:
         """Yield the chunks of ``ranges`` as they finish (in no particular order)."""
-        if not ranges:
+        return self.map(run_chunk, plan, list(ranges), [chunk_key(plan, a, b) for a, b in ranges])
+
+    def map(self, fn: Callable, plan: Plan, tasks: Sequence[tuple], keys: Sequence[str]) -> Iterator[Any]:
+        """Yield ``fn(plan, *task)`` for every task as it finishes, each under its key."""
+        if not tasks:
             return
-        shipped = self.client.scatter(plan, broadcast=True, hash=True)
-        self._futures = [self.client.submit(run_chunk, shipped, a, b, key=chunk_key(plan, a, b),
-                                            retries=self.retries, pure=False) for a, b in ranges]
+        # one scatter per plan for the whole campaign: subset simulation maps once per level, and a
+        # plan scattered again under the same (hashed) key while the last one is being released
+        # loses its tasks' dependency
+        shipped = self._shipped.get(plan.design_key)
+        if shipped is None:
+            shipped = self._shipped[plan.design_key] = self.client.scatter(plan, broadcast=True, hash=True)
+        self._futures = [self.client.submit(fn, shipped, *args, key=key, retries=self.retries, pure=False)
+                         for args, key in zip(tasks, keys, strict=True)]
         try:
             for fut in as_completed(self._futures):
-                chunk = fut.result()
+                result = fut.result()
                 fut.release()
-                yield chunk
+                yield result
         finally:
             self.cancel()
 

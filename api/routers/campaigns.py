@@ -9,7 +9,8 @@ from api.deps import RunnerDep, SettingsDep, StoreDep
 from api.errors import NotReady
 from api.schemas import Accepted, CampaignOut, CampaignPage, ErrorOut, campaign_out, links
 from campaign.columns import scenario_meta
-from campaign.folder import TABLES
+from campaign.driver import planned
+from campaign.folder import OPTIONAL_TABLES, TABLES, tables_of
 from scenario.validation import validate
 from service.lifecycle import Status
 from service.runner import campaign_dir
@@ -34,7 +35,7 @@ def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: R
     sc = validate(doc, settings.max_steps, settings.max_samples)
     request = sc.model_dump(mode="json", exclude_none=True)
     sha = scenario_meta(sc, "")["scenario_sha256"]
-    c, _ = store.create(sc.name, request, sha, sc.sampling.samples, idempotency_key)
+    c, _ = store.create(sc.name, request, sha, planned(sc), idempotency_key)
     runner.poke()
     response.headers["Location"] = f"/campaigns/{c.id}"
     return Accepted(id=c.id, status=c.status, links=links(c))
@@ -74,10 +75,12 @@ def report(cid: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
 
 @router.get("/{cid}/{table}.parquet", response_class=FileResponse, responses=ERRORS)
 def download(cid: str, table: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
-    """One table of SPEC 8, streamed from disk; 409 until the campaign has succeeded."""
+    """One table of SPEC 8 (or ``sobol``, SPEC 15), streamed from disk; 409 until the campaign has succeeded."""
     c = store.get(_checked(cid))
-    if table not in TABLES:
-        raise NotFound(f"no table {table!r}; tables are {', '.join(TABLES)}")
+    if table not in TABLES + OPTIONAL_TABLES:
+        raise NotFound(f"no table {table!r}; tables are {', '.join(TABLES + OPTIONAL_TABLES)}")
+    if table not in tables_of(c.request or {}):
+        raise NotFound(f"campaign {cid} has no {table} table (its scenario asks for no Sobol' indices)")
     if c.status is not Status.succeeded:
         raise NotReady(f"campaign {cid} is {c.status}; its tables are written when it succeeds")
     return FileResponse(campaign_dir(settings, cid) / f"{table}.parquet", media_type="application/vnd.apache.parquet",

@@ -70,6 +70,31 @@ def test_a_campaign_over_http_gives_the_rows_of_a_direct_run(api):
     assert "Separation campaign: test" in page.text and page.text.count("data:image/png;base64,") >= 5
 
 
+def test_subset_and_sobol_campaign_over_http(api):
+    """SPEC 15 through the service: the subset estimate in the headline and probabilities, the
+    progress total grown by the levels, and sobol.parquet among the tables (404 where none)."""
+    from tests.helpers import sphere_gap
+    doc = sphere_gap(3.5, samples=200, seed=4)
+    doc["sensitivity"] = {"method": "sobol", "samples": 32}
+    r = api.post("/campaigns", json=doc, headers=AUTH)
+    assert r.status_code == 202
+    st = wait(api, r.json()["id"])
+    assert st["status"] == "succeeded", st
+    head = st["headline"]["recontact"]
+    assert head["method"] == "subset" and head["levels"] >= 3
+    assert st["progress"]["done"] == st["progress"]["total"] > 201 + 32 * 4
+    assert set(st["links"]["tables"]) == {"inputs", "samples", "summary", "probabilities", "sensitivity", "histories",
+                                          "sobol"}
+    probs = pq.read_table(io.BytesIO(api.get(st["links"]["tables"]["probabilities"], headers=AUTH).content))
+    assert probs.column("method").to_pylist()[0] == "subset"
+    sob = pq.read_table(io.BytesIO(api.get(st["links"]["tables"]["sobol"], headers=AUTH).content))
+    assert sob.num_rows == 2 * len([c for c in pq.read_table(io.BytesIO(api.get(
+        st["links"]["tables"]["samples"], headers=AUTH).content)).schema if c.type == "double"])
+    other = wait(api, api.post("/campaigns", json=kickoff_campaign(samples=20, t_end=0.05), headers=AUTH).json()["id"])
+    missing = api.get(f"/campaigns/{other['id']}/sobol.parquet", headers=AUTH)
+    assert missing.status_code == 404 and "no sobol table" in missing.json()["detail"]
+
+
 def test_idempotency_key_returns_the_same_campaign(api):
     doc = kickoff_campaign(samples=50, t_end=0.05)
     a = api.post("/campaigns", json=doc, headers={**AUTH, "Idempotency-Key": "k-1"}).json()
