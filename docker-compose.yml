@@ -5,8 +5,10 @@ services:
     build: .
     image: jettison:latest
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--no-dashboard"]
-    ports:
-      - "8786:8786"
+    # reachable on the compose network only: a dask client runs any code on the workers, so the
+    # scheduler is never published on the host (only the API, behind its token, is)
+    expose:
+      - "8786"
     healthcheck:
       test: ["CMD", "python", "-c", "import socket; socket.create_connection(('localhost', 8786), 2)"]
       interval: 10s

@@ -27,7 +27,8 @@ def create_app(settings: Settings | None = None, client=None) -> FastAPI:
         with ExitStack() as stack:
             store = Store(Path(settings.data_dir) / "jettison.sqlite")
             stack.callback(store.close)
-            app.state.client = client or stack.enter_context(connect(settings.scheduler, settings.workers))
+            app.state.client = client or stack.enter_context(connect(settings.scheduler, settings.workers,
+                                                                                      settings.dask_tls))
             app.state.store = store
             app.state.runner = Runner(store, settings, app.state.client)
             app.state.runner.start()

@@ -101,7 +101,8 @@ def cmd_run(args: argparse.Namespace) -> int:
               " criterion", file=sys.stderr)
         return USAGE_ERROR
     out = Path(args.out or f"out/{sc.name}")
-    with connect(args.scheduler, args.workers) as client:
+    from service.settings import Settings
+    with connect(args.scheduler, args.workers, Settings().dask_tls) as client:
         head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size,
                             ci_width=args.ci_width, on_progress=Bar())
     print(headline_text(sc, head))

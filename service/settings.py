@@ -20,3 +20,19 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(4_000_000, ge=1)
     max_concurrent: int = Field(1, ge=1, description="campaigns run at once; the others wait queued")
     chunk_size: int = Field(1024, ge=1)
+    # mutual TLS to an external dask cluster (``tls://`` scheduler addresses): all three, or none
+    dask_tls_ca_file: Path | None = Field(None, description="CA certificate the cluster's certificates are signed by")
+    dask_tls_cert: Path | None = Field(None, description="this client's certificate")
+    dask_tls_key: Path | None = Field(None, description="this client's private key")
+
+    @property
+    def dask_tls(self) -> tuple[Path, Path, Path] | None:
+        """The CA, certificate and key files for the dask client, or None without TLS."""
+        files = (self.dask_tls_ca_file, self.dask_tls_cert, self.dask_tls_key)
+        if not any(files):
+            return None
+        if not all(files):
+            missing = [n for n, f in zip(("JETTISON_DASK_TLS_CA_FILE", "JETTISON_DASK_TLS_CERT", "JETTISON_DASK_TLS_KEY"),
+                                         files, strict=True) if not f]
+            raise ValueError(f"dask TLS needs all three files; missing {', '.join(missing)}")
+        return files  # type: ignore[return-value]

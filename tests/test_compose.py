@@ -22,7 +22,9 @@ def test_services_commands_ports_and_volumes():
     c = compose()
     assert set(c["services"]) == {"scheduler", "worker", "api"}
     s, w, a = (c["services"][k] for k in ("scheduler", "worker", "api"))
-    assert s["command"][:2] == ["dask", "scheduler"] and "8786:8786" in s["ports"]
+    assert s["command"][:2] == ["dask", "scheduler"] and s["expose"] == ["8786"]
+    published = {name for name, svc in c["services"].items() if svc.get("ports")}
+    assert published == {"api"}                       # the scheduler stays on the compose network
     assert w["command"][:3] == ["dask", "worker", "tcp://scheduler:8786"] and w["deploy"]["replicas"] >= 2
     assert a["command"][:2] == ["jettison", "serve"] and "8000:8000" in a["ports"]
     assert a["environment"]["JETTISON_SCHEDULER"] == "tcp://scheduler:8786"

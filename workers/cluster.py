@@ -11,9 +11,11 @@ import logging
 import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from distributed import Client, LocalCluster, as_completed
+from distributed.security import Security
 
 from campaign.chunk import Chunk, Plan, run_chunk
 
@@ -21,19 +23,27 @@ SCHEDULER_ENV = "JETTISON_SCHEDULER"
 
 
 @contextmanager
-def connect(scheduler: str | None = None, n_workers: int | None = None) -> Iterator[Client]:
+def connect(scheduler: str | None = None, n_workers: int | None = None,
+            tls: tuple[str | Path, str | Path, str | Path] | None = None) -> Iterator[Client]:
     """A client of ``scheduler`` (or ``$JETTISON_SCHEDULER``), else of an in-process local cluster.
 
-    The local cluster runs one single-threaded worker process per core: the core is numpy-bound
-    and holds the GIL between kernels, so processes, not threads, give parallel speed.
+    The local cluster runs one single-threaded worker process per core (the core holds the GIL
+    between kernels, so processes, not threads, give parallel speed). It listens on the loopback
+    interface only, its dashboard too (on a free port): a dask client runs any code on the workers, so a
+    scheduler reachable from elsewhere would be code execution without the API's token. An
+    external cluster is reached with mutual TLS when ``tls`` names the CA, certificate and key
+    files (``JETTISON_DASK_TLS_*``); its scheduler must then listen on ``tls://``.
     """
     address = scheduler or os.environ.get(SCHEDULER_ENV)
     if address:
-        with Client(address, timeout="30s") as client:
+        security = None if tls is None else Security(
+            tls_ca_file=str(tls[0]), tls_client_cert=str(tls[1]), tls_client_key=str(tls[2]), require_encryption=True)
+        with Client(address, timeout="30s", security=security) as client:
             yield client
         return
     n = n_workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
