@@ -5,10 +5,10 @@ from __future__ import annotations
 from contextlib import ExitStack, asynccontextmanager
 from pathlib import Path
 
-from fastapi import Depends, FastAPI
+from fastapi import FastAPI
 
 from api import errors
-from api.deps import BodyLimit, require_token
+from api.deps import Gate
 from api.routers import campaigns, docs, health, scenarios
 from core import __version__ as VERSION
 from service.runner import Runner
@@ -41,9 +41,10 @@ def create_app(settings: Settings | None = None, client=None) -> FastAPI:
     app.state.client = client
     errors.install(app)
     app.include_router(health.router)
-    secured = [Depends(require_token)]
-    app.include_router(campaigns.router, dependencies=secured)
-    app.include_router(scenarios.router, dependencies=secured)
-    app.include_router(docs.router(app), dependencies=secured)   # SPEC 9: every route but /healthz
-    app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
+    app.include_router(campaigns.router)
+    app.include_router(scenarios.router)
+    app.include_router(docs.router(app))
+    # SPEC 9/16: the token on every route but /healthz, /docs and /openapi.json, checked before
+    # the body is read; then the body limit
+    app.add_middleware(Gate, token=settings.api_token, limit=settings.max_request_bytes)
     return app

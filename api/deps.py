@@ -8,7 +8,6 @@ from typing import Annotated
 
 from fastapi import Depends, Request
 
-from api.errors import TooLarge, Unauthorized
 from service.runner import Runner
 from service.settings import Settings
 from service.store import Store
@@ -31,44 +30,59 @@ StoreDep = Annotated[Store, Depends(store)]
 RunnerDep = Annotated[Runner, Depends(runner)]
 
 
-def require_token(request: Request) -> None:
-    """With ``JETTISON_API_TOKEN`` set, ``Authorization: Bearer <token>`` (compared in constant time)."""
-    token = request.app.state.settings.api_token
+# routes anyone may call: the health check and the API's description (it holds no data)
+OPEN_PATHS = frozenset({"/healthz", "/docs", "/openapi.json"})
+UNAUTHORIZED = "a valid bearer token is required (Authorization: Bearer <token>)"
+
+
+def token_ok(token: str | None, authorization: str) -> bool:
+    """``Authorization: Bearer <token>`` when a token is set, compared in constant time."""
     if not token:
-        return
-    scheme, _, given = request.headers.get("authorization", "").partition(" ")
-    if scheme.lower() != "bearer" or not hmac.compare_digest(given.strip().encode(), token.encode()):
-        raise Unauthorized("a valid bearer token is required (Authorization: Bearer <token>)")
+        return True
+    scheme, _, given = authorization.partition(" ")
+    return scheme.lower() == "bearer" and hmac.compare_digest(given.strip().encode(), token.encode())
 
 
-class BodyLimit:
-    """ASGI middleware answering 413 to a body over ``limit`` bytes, declared or streamed."""
+class Gate:
+    """ASGI middleware in front of every route: the bearer token first (before any byte of the
+    body is read), then the body limit, declared or streamed (chunked bodies are counted as they
+    arrive and answered 413 over the limit, never handed on half read)."""
 
-    def __init__(self, app, limit: int):
-        self.app, self.limit = app, limit
+    def __init__(self, app, token: str | None, limit: int):
+        self.app, self.token, self.limit = app, token, limit
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
-        declared = dict(scope.get("headers") or []).get(b"content-length")
+        headers = dict(scope.get("headers") or [])
+        if scope["path"] not in OPEN_PATHS and not token_ok(self.token, headers.get(b"authorization", b"").decode("latin-1")):
+            return await _answer(send, 401, UNAUTHORIZED, [(b"www-authenticate", b"Bearer")])
+        declared = headers.get(b"content-length")
         if declared is not None and declared.isdigit() and int(declared) > self.limit:
-            return await _too_large(self.limit, send)
-        seen = 0
-
-        async def counted():
-            nonlocal seen
+            return await _answer(send, 413, f"request body over the limit of {self.limit} bytes")
+        if scope["method"] in ("GET", "HEAD", "DELETE", "OPTIONS"):
+            return await self.app(scope, receive, send)
+        messages, seen = [], 0
+        while True:                        # at most ``limit`` bytes are held before the app sees them
             message = await receive()
-            if message["type"] == "http.request":
-                seen += len(message.get("body", b""))
-                if seen > self.limit:
-                    raise TooLarge(f"request body over the limit of {self.limit} bytes")
-            return message
+            messages.append(message)
+            if message["type"] != "http.request":
+                break
+            seen += len(message.get("body", b""))
+            if seen > self.limit:
+                return await _answer(send, 413, f"request body over the limit of {self.limit} bytes")
+            if not message.get("more_body"):
+                break
 
-        return await self.app(scope, counted, send)
+        async def replay():
+            return messages.pop(0) if messages else await receive()
+
+        return await self.app(scope, replay, send)
 
 
-async def _too_large(limit: int, send) -> None:
-    body = json.dumps({"detail": f"request body over the limit of {limit} bytes", "problems": []}).encode()
-    await send({"type": "http.response.start", "status": 413,
-                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+async def _answer(send, status: int, detail: str, extra: list | None = None) -> None:
+    body = json.dumps({"detail": detail, "problems": []}).encode()
+    await send({"type": "http.response.start", "status": status,
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                            *(extra or [])]})
     await send({"type": "http.response.body", "body": body})

@@ -2,33 +2,30 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from scenario.problems import ScenarioError
 from scenario.validation import format_path
 from service.lifecycle import InvalidTransition
 from service.store import IdempotencyConflict, NotFound
 
+log = logging.getLogger("jettison.api")
+
 
 class NotReady(Exception):
     """The campaign's tables are not written yet."""
-
-
-class Unauthorized(Exception):
-    """Missing or wrong bearer token."""
-
-
-class TooLarge(Exception):
-    """The request body is over the configured limit."""
 
 
 def _json(status: int, detail: str, problems: list[dict] | None = None, headers: dict | None = None) -> JSONResponse:
     return JSONResponse({"detail": detail, "problems": problems or []}, status_code=status, headers=headers)
 
 
-PLAIN = {NotFound: 404, NotReady: 409, InvalidTransition: 409, IdempotencyConflict: 409, TooLarge: 413}
+PLAIN = {NotFound: 404, NotReady: 409, InvalidTransition: 409, IdempotencyConflict: 409}
 
 
 def _plain(status: int):
@@ -50,6 +47,12 @@ def install(app: FastAPI) -> None:
     for exc_type, status in PLAIN.items():
         app.add_exception_handler(exc_type, _plain(status))
 
-    @app.exception_handler(Unauthorized)
-    async def _auth(_: Request, exc: Unauthorized):
-        return _json(401, str(exc), headers={"WWW-Authenticate": "Bearer"})
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException):
+        # unknown routes, wrong methods, malformed requests: the same JSON shape as the rest
+        return _json(exc.status_code, str(exc.detail), headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(Exception)
+    async def _internal(_: Request, exc: Exception):
+        log.exception("unhandled error", exc_info=exc)
+        return _json(500, f"internal error ({type(exc).__name__}); the service log has the details")

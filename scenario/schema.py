@@ -15,13 +15,25 @@ NAME = r"^[A-Za-z0-9_.-]{1,64}$"
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+    # strict: a boolean or a string where a number is expected is refused (SPEC 16), in JSON and YAML alike
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
 
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Name = Annotated[str, Field(pattern=NAME)]
+# a scenario's name is also the folder of its outputs: not "." or "..", nothing but dots
+FolderName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]*[A-Za-z0-9_-][A-Za-z0-9_.-]*$", min_length=1, max_length=64)]
+MAX_DESCRIPTION_BYTES = 64 * 1024
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+
+
+def numbers_only(v: object) -> bool:
+    """True when ``v`` is a number or nested lists of numbers only: no booleans, no strings
+    (numpy would read ``True`` as 1 and ``"5"`` as 5; SPEC 16 refuses both)."""
+    if isinstance(v, list):
+        return all(numbers_only(x) for x in v)
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _nonzero(v: list[float] | None) -> list[float] | None:
@@ -194,6 +206,8 @@ class Table(Strict):
             if name not in AERO_COEFFICIENTS:
                 raise ValueError(f"coefficients.{name}: unknown coefficient (allowed: {', '.join(AERO_COEFFICIENTS)})")
             try:
+                if not numbers_only(values):
+                    raise TypeError
                 arr = np.asarray(values, dtype=float)
             except (TypeError, ValueError):
                 raise ValueError(f"coefficients.{name}: must be a complete grid of numbers") from None
@@ -221,6 +235,8 @@ class Aero(Strict):
 
 def inertia_matrix(v: list) -> np.ndarray:
     """The 3x3 tensor of an inertia given as 6 entries or as a 3x3 matrix."""
+    if not numbers_only(v):
+        raise ValueError("entries must be numbers (not booleans or strings)")
     if len(v) == 6 and all(isinstance(x, (int, float)) for x in v):
         ixx, iyy, izz, ixy, ixz, iyz = (float(x) for x in v)
         return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
@@ -565,8 +581,15 @@ class Sensitivity(Strict):
 
 
 class Scenario(Strict):
-    name: Name
+    name: FolderName
     description: str = ""
+
+    @field_validator("description")
+    @classmethod
+    def _description(cls, v: str) -> str:
+        if len(v.encode()) > MAX_DESCRIPTION_BYTES:
+            raise ValueError(f"at most {MAX_DESCRIPTION_BYTES} bytes (it is copied into every output file)")
+        return v
     stack: Stack = Stack()
     environment: Environment = Environment()
     bodies: Annotated[list[Body], Field(min_length=1)]

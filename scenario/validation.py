@@ -14,6 +14,7 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from scenario import yamldoc
 from scenario.paths import path_problems
 from scenario.problems import Problem, ScenarioError
 from scenario.schema import Bushing, Scenario, StartAfter, Thruster
@@ -162,15 +163,22 @@ def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLE
     return sc
 
 
-def load_document(path: str | Path) -> Any:
+MAX_DOCUMENT_BYTES = 4_000_000     # as the service's default request limit
+
+
+def load_document(path: str | Path, max_bytes: int = MAX_DOCUMENT_BYTES) -> Any:
     """Parse a YAML or JSON scenario file, its aero table files inlined."""
     try:
         text = Path(path).read_text()
-    except OSError as exc:
-        raise ScenarioError([Problem("", f"cannot read {path}: {exc.strerror}")]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError([Problem("", f"cannot read {path}: {getattr(exc, 'strerror', None) or 'not text'}")]) from None
+    if len(text) > max_bytes:
+        raise ScenarioError([Problem("", f"{path} is over the size limit of {max_bytes} bytes")])
     try:
-        doc = json.loads(text) if str(path).endswith(".json") else yaml.safe_load(text)
-    except (yaml.YAMLError, json.JSONDecodeError) as exc:
+        doc = json.loads(text) if str(path).endswith(".json") else yamldoc.load(text, max_bytes)
+    except yamldoc.DocumentTooLarge as exc:
+        raise ScenarioError([Problem("", f"cannot read {path}: {exc}")]) from None
+    except (yaml.YAMLError, json.JSONDecodeError, RecursionError) as exc:
         raise ScenarioError([Problem("", f"cannot parse {path}: {exc}")]) from None
     from scenario.tablefiles import inline  # pandas, only when a scenario is read from disk
     return inline(doc, Path(path).resolve().parent)

@@ -30,7 +30,7 @@ def _checked(cid: str) -> str:
 @router.post("", status_code=202, responses={422: {"model": ErrorOut}, 409: {"model": ErrorOut}, 413: {"model": ErrorOut}})
 def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: RunnerDep,
            doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2); its sampling gives N and the seed"),
-           idempotency_key: Annotated[str | None, Header(max_length=200)] = None) -> Accepted:
+           idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None) -> Accepted:
     """Queue a campaign; the same ``Idempotency-Key`` with the same body returns the same campaign."""
     sc = validate(doc, settings.max_steps, settings.max_samples)
     request = sc.model_dump(mode="json", exclude_none=True)

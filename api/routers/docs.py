@@ -1,4 +1,5 @@
-"""``/openapi.json`` and ``/docs``, behind the same token as the other routes when one is set."""
+"""``/openapi.json`` and ``/docs``, open to all (they describe the API and hold no data), with the
+bearer scheme declared so that the docs page can authorize its calls."""
 
 from fastapi import APIRouter, FastAPI
 from fastapi.openapi.docs import get_swagger_ui_html
@@ -10,7 +11,14 @@ def router(app: FastAPI) -> APIRouter:
 
     @r.get("/openapi.json")
     def openapi() -> dict:
-        return app.openapi()
+        schema = app.openapi()            # built once and cached by FastAPI; declared once here
+        schema.setdefault("components", {}).setdefault("securitySchemes", {})["bearer"] = {
+            "type": "http", "scheme": "bearer", "description": "JETTISON_API_TOKEN, when the service sets one"}
+        schema["security"] = [{"bearer": []}]
+        for path in ("/healthz",):
+            for op in schema.get("paths", {}).get(path, {}).values():
+                op["security"] = []
+        return schema
 
     @r.get("/docs", response_class=HTMLResponse)
     def docs() -> HTMLResponse:

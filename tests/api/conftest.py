@@ -12,11 +12,14 @@ from tests.workers.test_cluster import free_port
 
 
 @contextmanager
-def served(settings, client):
-    """Base URL of ``create_app(settings, client)`` listening on a free loopback port."""
+def served(settings, client, extend=None):
+    """Base URL of ``create_app(settings, client)`` listening on a free loopback port
+    (``extend(app)`` may add routes first)."""
     port = free_port()
-    srv = uvicorn.Server(uvicorn.Config(create_app(settings, client=client), host="127.0.0.1", port=port,
-                                        log_level="error"))
+    app = create_app(settings, client=client)
+    if extend is not None:
+        extend(app)
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="critical"))
     thread = threading.Thread(target=srv.run, daemon=True)
     thread.start()
     url = f"http://127.0.0.1:{port}"

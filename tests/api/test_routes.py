@@ -44,9 +44,12 @@ def test_healthz_needs_no_token_and_the_rest_does(api):
     assert api.get("/campaigns", headers={"Authorization": "Bearer wrong"}).status_code == 401
     assert api.get("/campaigns", headers=AUTH).status_code == 200
     assert api.post("/scenarios/validate", json=kickoff_campaign()).status_code == 401
-    for path in ("/openapi.json", "/docs"):                 # SPEC 9: every route but /healthz
-        assert api.get(path).status_code == 401 and api.get(path, headers=AUTH).status_code == 200
-    assert "/campaigns/{cid}/report.html" in api.get("/openapi.json", headers=AUTH).json()["paths"]
+    for path in ("/openapi.json", "/docs"):                 # SPEC 9: the description is open to all
+        assert api.get(path).status_code == 200
+    schema = api.get("/openapi.json").json()
+    assert "/campaigns/{cid}/report.html" in schema["paths"]
+    assert schema["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"   # the docs page can authorize
+    assert schema["security"] == [{"bearer": []}] and schema["paths"]["/healthz"]["get"]["security"] == []
 
 
 def test_a_campaign_over_http_gives_the_rows_of_a_direct_run(api):
@@ -145,6 +148,48 @@ def test_oversize_body_is_413(api):
     doc["description"] = "x" * 200_000
     r = api.post("/campaigns", json=doc, headers=AUTH)
     assert r.status_code == 413 and "limit of 100000 bytes" in r.json()["detail"]
+
+
+def test_a_chunked_body_over_the_limit_is_413_too(api):
+    def chunks():
+        for _ in range(30):
+            yield b"x" * 10_000                         # 300 kB with no Content-Length
+    r = api.post("/campaigns", content=chunks(), headers={**AUTH, "Content-Type": "application/json"})
+    assert r.status_code == 413 and r.json()["detail"] == "request body over the limit of 100000 bytes"
+
+
+def test_the_token_is_checked_before_the_body_is_read(api):
+    """Headers announcing a body that never comes: the answer is 401 at once, not a wait for it."""
+    import socket
+    host, port = api.base_url.host, api.base_url.port
+    with socket.create_connection((host, port), timeout=5) as s:
+        s.sendall(b"POST /campaigns HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  b"Content-Length: 90000\r\n\r\n{")
+        head = s.recv(4096).decode()
+    assert head.startswith("HTTP/1.1 401") and "content-type: application/json" in head.lower()
+
+
+def test_every_error_is_json_with_detail(api):
+    unknown = api.get("/no/such/route", headers=AUTH)
+    assert unknown.status_code == 404 and set(unknown.json()) == {"detail", "problems"}
+    wrong = api.put("/campaigns", headers=AUTH)
+    assert wrong.status_code == 405 and set(wrong.json()) == {"detail", "problems"}
+    empty = api.post("/campaigns", json=kickoff_campaign(samples=10), headers={**AUTH, "Idempotency-Key": ""})
+    assert empty.status_code == 422 and any("idempotency" in p["field"] for p in empty.json()["problems"])
+    bad = api.post("/campaigns", content=b"{not json", headers={**AUTH, "Content-Type": "application/json"})
+    assert bad.status_code in (400, 422) and "detail" in bad.json()
+
+
+def test_an_internal_error_is_json_too(tmp_path, client):
+    def extend(app):
+        @app.get("/boom")
+        def boom():
+            raise RuntimeError("a bug")
+
+    with served(Settings(data_dir=tmp_path), client, extend) as url, http(url) as c:
+        r = c.get("/boom")
+    assert r.status_code == 500 and r.headers["content-type"] == "application/json"
+    assert r.json()["detail"].startswith("internal error (RuntimeError)") and "a bug" not in r.json()["detail"]
 
 
 @pytest.mark.parametrize("label,mutate,path,text", CASES, ids=[c[0] for c in CASES])

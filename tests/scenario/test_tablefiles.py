@@ -34,7 +34,7 @@ def test_a_table_file_equals_the_same_table_inline(tmp_path, suffix):
 @pytest.mark.parametrize("spoil, text", [
     (lambda df: df.iloc[1:], "not a complete grid"),
     (lambda df: df.assign(CN=np.where(df.index == 2, np.nan, df.CN)), "finite"),
-    (lambda df: df.rename(columns={"Cm": "Cmq"}), "unknown columns"),
+    (lambda df: df.rename(columns={"Cm": "Cmq"}), "1 unknown column(s)"),
 ])
 def test_bad_table_files_name_the_file_field(tmp_path, spoil, text):
     spoil(grid_frame()).to_csv(tmp_path / "free.csv", index=False)

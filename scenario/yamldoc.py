@@ -1,0 +1,68 @@
+"""Reading a scenario's YAML: numbers as engineers write them, and no document that explodes.
+
+- PyYAML follows YAML 1.1, where ``5.0e4`` and ``1e6`` (an exponent without a sign) are strings.
+  With strict types (SPEC 16) a string is not a number, so this loader reads them as floats, as
+  YAML 1.2 and JSON do.
+- Aliases make a small text stand for a huge document (a "billion laughs" of 677 bytes): the
+  composed node graph is measured as it would expand, in O(distinct nodes), before anything is
+  constructed, and refused over ``max_bytes``; so is nesting deeper than ``MAX_DEPTH``.
+"""
+
+from __future__ import annotations
+
+import re
+
+import yaml
+
+MAX_DEPTH = 64
+_EXPONENT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789."))
+
+
+class DocumentTooLarge(ValueError):
+    """The document expands beyond the size limit or nests too deep."""
+
+
+def load(text: str, max_bytes: int) -> object:
+    """The document of ``text``, or :class:`DocumentTooLarge` / ``yaml.YAMLError``."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        size = _expanded(node, max_bytes)
+        if size > max_bytes:
+            raise DocumentTooLarge(f"the document expands to more than {max_bytes} bytes (its aliases repeat"
+                                   " what they name)")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def _expanded(root: yaml.Node, max_bytes: int) -> int:
+    """Bytes the document would take written out without aliases (about: scalars and punctuation)."""
+    memo: dict[int, int] = {}
+
+    def size(node: yaml.Node, depth: int) -> int:
+        if depth > MAX_DEPTH:
+            raise DocumentTooLarge(f"the document nests deeper than {MAX_DEPTH} levels")
+        key = id(node)
+        if key in memo:
+            return memo[key]
+        memo[key] = max_bytes + 1          # a node reached again while being measured: a cycle
+        if isinstance(node, yaml.ScalarNode):
+            total = len(node.value) + 2
+        elif isinstance(node, yaml.SequenceNode):
+            total = 2 + sum(size(child, depth + 1) for child in node.value)
+        else:
+            total = 2 + sum(size(k, depth + 1) + size(v, depth + 1) for k, v in node.value)
+        memo[key] = total = min(total, max_bytes + 1)
+        return total
+
+    return size(root, 1)
