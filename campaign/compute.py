@@ -103,7 +103,7 @@ def compute(plan: Plan, folder: Path, spans: list[tuple[int, int]], watch: Watch
     todo, tallies = [], {}
     for a, b in spans:
         fi, fs = chunk_files(folder, a, b)
-        if fi.exists() and fs.exists():
+        if parquet.intact(fi) and parquet.intact(fs):       # else missing or damaged: computed again
             tallies[a] = watch.counted(a, b, pq.read_table(fs, columns=["status", "clearance_min"]))
         else:
             todo.append((a, b))
@@ -112,8 +112,8 @@ def compute(plan: Plan, folder: Path, spans: list[tuple[int, int]], watch: Watch
     if todo and not (enough and enough(tallies)):
         for chunk in watch.runner.chunks(plan, todo):
             fi, fs = chunk_files(folder, chunk.start, chunk.stop)
-            parquet.write(fi, chunk.inputs)
-            parquet.write(fs, chunk.samples)
+            parquet.write_sealed(fi, chunk.inputs)
+            parquet.write_sealed(fs, chunk.samples)
             tallies[chunk.start] = watch.counted(chunk.start, chunk.stop, chunk.samples)
             watch.report()
             watch.check()

@@ -58,6 +58,23 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
     out = Path(out)
     plan = Plan.of(sc, campaign_id)
     watch = Watch(plan, runner, Progress(planned(sc)), on_progress, should_stop, on_chunk)
+    for _ in range(3):
+        estimate, used, design = _compute_all(plan, out, chunk_size, ci_width, watch)
+        # assembly trusts only chunk files that still match their recorded digests: a damaged one
+        # (bytes flipped, truncated, removed since) is computed again by the next pass
+        parts = [(plan.design_key, used)] + ([(sobol.plan_of(plan).design_key, design)] if design else [])
+        if all(parquet.intact(f) for key, spans in parts for a, b in spans for f in chunk_files(chunk_dir(out, key), a, b)):
+            break
+        watch.progress = Progress(planned(sc))
+    else:
+        raise RuntimeError(f"campaign {plan.campaign_id}: chunk files keep changing on disk after they are written")
+    return finish(sc, out, plan, used, runner, estimate, design)
+
+
+def _compute_all(plan: Plan, out: Path, chunk_size: int, ci_width: float | None, watch: Watch):
+    """Every chunk of the campaign on disk: its samples (Monte Carlo or subset levels) and the
+    Sobol' design; returns the subset estimate (or None), the sample spans and the design's."""
+    sc = plan.scenario
     estimate = None
     if sc.sampling.method == "subset":
         estimate, used = levels.run(plan, out, chunk_size, watch)
@@ -73,7 +90,7 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
         compute(plan, chunk_dir(out, plan.design_key), ranges(sc.sampling.samples, chunk_size), watch, enough)
         used = [(a, b) for a, b in ranges(sc.sampling.samples, chunk_size) if not stop_at or b <= stop_at[0]]
     design = sobol.run(plan, out, chunk_size, watch) if sc.sensitivity is not None else None
-    return finish(sc, out, plan, used, runner, estimate, design)
+    return estimate, used, design
 
 
 def planned(sc: Scenario) -> int:

@@ -106,7 +106,7 @@ def _chains(plan: Plan, folder: Path, tasks: list[ChainTask], watch: Watch) -> t
     """Every task's files on disk (found or computed); the level's states in (chain, step) order."""
     todo = []
     for t in tasks:
-        if all(p.exists() for p in (*chunk_files(folder, t.first, t.stop), states_file(folder, t.first, t.stop))):
+        if all(parquet.intact(p) for p in (*chunk_files(folder, t.first, t.stop), states_file(folder, t.first, t.stop))):
             watch.counted(t.first, t.stop, pq.read_table(chunk_files(folder, t.first, t.stop)[1],
                                                          columns=["status", "clearance_min"]))
         else:
@@ -116,9 +116,9 @@ def _chains(plan: Plan, folder: Path, tasks: list[ChainTask], watch: Watch) -> t
     keys = [f"jettison-chains-{plan.campaign_id}-{t.level}-{t.first}-{t.stop}" for t in todo]
     for chunk in watch.runner.map(run_chains, plan, [(t,) for t in todo], keys):
         fi, fs = chunk_files(folder, chunk.start, chunk.stop)
-        parquet.write(fi, chunk.inputs)
-        parquet.write(fs, chunk.samples)
-        parquet.write(states_file(folder, chunk.start, chunk.stop), chunk.states)
+        parquet.write_sealed(fi, chunk.inputs)
+        parquet.write_sealed(fs, chunk.samples)
+        parquet.write_sealed(states_file(folder, chunk.start, chunk.stop), chunk.states)
         watch.counted(chunk.start, chunk.stop, chunk.samples)
         watch.report()
         watch.check()

@@ -6,6 +6,7 @@ half-written table.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -37,3 +38,35 @@ def write(path: str | Path, tbl: pa.Table) -> Path:
     pq.write_table(tbl, tmp)
     os.replace(tmp, path)
     return path
+
+
+def digest_file(path: Path) -> Path:
+    return path.with_name(path.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def write_sealed(path: str | Path, tbl: pa.Table) -> Path:
+    """:func:`write`, then the file's sha256 beside it (``<name>.sha256``, written the same way):
+    a chunk file is trusted only while the two agree."""
+    path = write(path, tbl)
+    seal = digest_file(path)
+    tmp = seal.with_name(f".{seal.name}.{os.getpid()}.tmp")
+    tmp.write_text(_sha256(path))
+    os.replace(tmp, seal)
+    return path
+
+
+def intact(path: str | Path) -> bool:
+    """``path`` and its recorded sha256 exist and agree (a missing, truncated or altered file is not)."""
+    path = Path(path)
+    try:
+        return digest_file(path).read_text().strip() == _sha256(path)
+    except OSError:
+        return False

@@ -16,8 +16,10 @@ USAGE_ERROR = 2
 
 
 def load(path: str):
+    """The scenario at ``path`` within the limits the service would apply (``JETTISON_MAX_*``)."""
     from scenario.validation import load as load_scenario
-    return load_scenario(path)
+    from service.settings import Settings
+    return load_scenario(path, **Settings().limits())
 
 
 def fmt(v) -> str:
@@ -118,7 +120,8 @@ def with_sampling(sc, samples: int | None, seed: int | None):
         return sc
     doc = sc.model_dump(mode="json", exclude_none=True)
     doc["sampling"].update(update)
-    return validate(doc)
+    from service.settings import Settings
+    return validate(doc, **Settings().limits())
 
 
 def headline_text(sc, head: dict) -> str:

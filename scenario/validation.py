@@ -15,6 +15,7 @@ import yaml
 from pydantic import ValidationError
 
 from scenario import yamldoc
+from scenario.limits import Limits, size_problems
 from scenario.paths import path_problems
 from scenario.problems import Problem, ScenarioError
 from scenario.schema import Bushing, Scenario, StartAfter, Thruster
@@ -147,8 +148,9 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
     return out
 
 
-def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLES) -> Scenario:
-    """A validated scenario from a parsed document, or :class:`ScenarioError`."""
+def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLES, **sizes: float) -> Scenario:
+    """A validated scenario from a parsed document, or :class:`ScenarioError`; ``sizes`` are the
+    other fields of :class:`scenario.limits.Limits` (work, bodies, elements, clearance points)."""
     if not isinstance(doc, dict):
         raise ScenarioError([Problem("", "a scenario document must be a mapping")])
     try:
@@ -158,6 +160,8 @@ def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLE
     problems = semantic_problems(sc, max_steps, max_samples)
     if not problems:
         problems = path_problems(sc)   # dispersion targets resolve against a sound scenario
+    if not problems:
+        problems = size_problems(sc, Limits(max_steps, max_samples, **sizes))
     if problems:
         raise ScenarioError(problems)
     return sc

@@ -46,8 +46,15 @@ class Runner:
         self._thread.start()
 
     def stop(self) -> None:
+        """Stop at once (SIGTERM): running campaigns drop their outstanding chunks and stay
+        ``running`` in the database with their finished chunks on disk, so the next start resumes
+        them; nothing waits for a chunk in flight."""
         self._stopping.set()
         self._wake.set()
+        with self._lock:
+            executors = list(self._active.values())
+        for executor in executors:
+            executor.cancel()
         self._thread.join()
         self._pool.shutdown(wait=True)
 
@@ -98,7 +105,7 @@ class Runner:
         event, fields = Event.succeed, {}
         try:
             c = self.store.get(cid, deleted=True)
-            sc = validate(c.request, self.settings.max_steps, self.settings.max_samples)
+            sc = validate(c.request, **self.settings.limits())
             fields["headline"] = driver.run(
                 sc, campaign_dir(self.settings, cid), self._active[cid], chunk_size=self.settings.chunk_size,
                 campaign_id=cid, should_stop=lambda: self._should_stop(cid),

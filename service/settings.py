@@ -19,11 +19,20 @@ class Settings(BaseSettings):
     max_steps: int = Field(1_000_000, ge=1)
     max_request_bytes: int = Field(4_000_000, ge=1)
     max_concurrent: int = Field(1, ge=1, description="campaigns run at once; the others wait queued")
+    max_work: float = Field(2e13, gt=0, description="simulations x steps x (bodies + elements + clearance points)")
+    max_bodies: int = Field(100, ge=1)
+    max_elements: int = Field(500, ge=1, description="joints + forces")
+    max_points: int = Field(10_000, ge=1, description="clearance points in all")
     chunk_size: int = Field(1024, ge=1)
     # mutual TLS to an external dask cluster (``tls://`` scheduler addresses): all three, or none
     dask_tls_ca_file: Path | None = Field(None, description="CA certificate the cluster's certificates are signed by")
     dask_tls_cert: Path | None = Field(None, description="this client's certificate")
     dask_tls_key: Path | None = Field(None, description="this client's private key")
+
+    def limits(self) -> dict[str, float]:
+        """The limits every reader of a scenario applies (``scenario.validation.validate``)."""
+        return {k: getattr(self, k) for k in ("max_steps", "max_samples", "max_work", "max_bodies", "max_elements",
+                                               "max_points")}
 
     @property
     def dask_tls(self) -> tuple[Path, Path, Path] | None:

@@ -32,7 +32,7 @@ def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: R
            doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2); its sampling gives N and the seed"),
            idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None) -> Accepted:
     """Queue a campaign; the same ``Idempotency-Key`` with the same body returns the same campaign."""
-    sc = validate(doc, settings.max_steps, settings.max_samples)
+    sc = validate(doc, **settings.limits())
     request = sc.model_dump(mode="json", exclude_none=True)
     sha = scenario_meta(sc, "")["scenario_sha256"]
     c, _ = store.create(sc.name, request, sha, planned(sc), idempotency_key)

@@ -14,7 +14,7 @@ router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 def validate_scenario(settings: SettingsDep,
                       doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2)")) -> ValidationOut:
     """Check a scenario document; 422 lists every problem with its field path."""
-    sc = validate(doc, settings.max_steps, settings.max_samples)
+    sc = validate(doc, **settings.limits())
     return ValidationOut(valid=True, name=sc.name, samples=sc.sampling.samples, bodies=len(sc.bodies), joints=len(sc.joints))
 
 

@@ -103,3 +103,18 @@ def test_submit_poll_download_and_survive_a_worker_and_a_service_kill(tmp_path, 
     assert client.wait(cid3, every=0.2)["status"] == "succeeded"
     client.download(cid3, tmp_path / "dl3", tables=("samples",))
     assert pq.read_table(tmp_path / "dl3" / "samples.parquet").equals(reference3)
+
+    # SIGTERM mid-campaign: the service is gone within 10 s (SPEC 16), the campaign resumes
+    doc4 = kickoff_campaign(samples=1200, t_end=0.3, seed=10)
+    reference4 = run_chunk(Plan.of(validate(doc4)), 0, 1200).samples
+    cid4 = client.submit(doc4)["id"]
+    wait_for_chunks(data_dir, cid4, 1)
+    assert len(chunk_files(data_dir, cid4)) < 24
+    t = time.monotonic()
+    holder["proc"].send_signal(signal.SIGTERM)
+    holder["proc"].wait(30)
+    assert time.monotonic() - t < 10
+    holder["proc"] = serve(data_dir, addr, port)
+    assert client.wait(cid4, every=0.2)["status"] == "succeeded"
+    client.download(cid4, tmp_path / "dl4", tables=("samples",))
+    assert pq.read_table(tmp_path / "dl4" / "samples.parquet").equals(reference4)

@@ -1,0 +1,70 @@
+"""How much work a scenario asks for, bounded before anything is queued (SPEC 16).
+
+The estimate is ``simulations x steps x (bodies + joints + forces + clearance points)``: a step
+of the engine costs about one unit per body, element and clearance point, and a scenario over
+``max_work`` (default 2e13, about a day of this machine's two cores) is refused with its
+estimate, as is one with more bodies, elements or clearance points than the limits allow.
+Simulations are the samples, plus the Sobol' design's; subset simulation is counted with the
+levels it needs to reach a probability of 1e-6 (it stops earlier on a likelier event).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from scenario.problems import Problem
+from scenario.schema import Ring, Scenario
+
+SUBSET_DEPTH = 1e-6
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_steps: int = 1_000_000
+    max_samples: int = 10_000_000
+    max_work: float = 2e13
+    max_bodies: int = 100
+    max_elements: int = 500
+    max_points: int = 10_000
+
+
+def clearance_points(sc: Scenario) -> int:
+    """Points the clearance checks evaluate per step: a ring's count, one for any other item."""
+    items = {(b.name, g.name): g for b in sc.bodies for g in b.geometry}
+    total = 0
+    for pair in sc.clearance:
+        for ref in pair.between:
+            g = items.get(tuple(ref.split(".", 1)))
+            total += g.count if isinstance(g, Ring) else 1
+    return total
+
+
+def simulations(sc: Scenario) -> int:
+    s = sc.sampling
+    if s.method == "subset":
+        levels = math.ceil(math.log(SUBSET_DEPTH) / math.log(s.seed_fraction))
+        n = s.samples + levels * (s.samples - round(s.seed_fraction * s.samples))
+    else:
+        n = s.samples
+    return n + (sc.sensitivity.samples * (len(sc.dispersions) + 2) if sc.sensitivity else 0)
+
+
+def work(sc: Scenario) -> float:
+    steps = sc.simulation.t_end / sc.simulation.dt
+    return simulations(sc) * steps * (len(sc.bodies) + len(sc.joints) + len(sc.forces) + clearance_points(sc))
+
+
+def size_problems(sc: Scenario, limits: Limits) -> list[Problem]:
+    out = []
+    if len(sc.bodies) > limits.max_bodies:
+        out.append(Problem("bodies", f"{len(sc.bodies)} bodies is over the limit of {limits.max_bodies}"))
+    if len(sc.joints) + len(sc.forces) > limits.max_elements:
+        out.append(Problem("forces", f"{len(sc.joints)} joints + {len(sc.forces)} forces is over the limit of"
+                                     f" {limits.max_elements} elements"))
+    if (p := clearance_points(sc)) > limits.max_points:
+        out.append(Problem("clearance", f"{p} clearance points is over the limit of {limits.max_points}"))
+    if (w := work(sc)) > limits.max_work:
+        out.append(Problem("sampling.samples", f"the work estimate {w:.3g} (simulations x steps x (bodies + elements"
+                                               f" + clearance points)) is over the limit of {limits.max_work:.3g}"))
+    return out
