@@ -12,7 +12,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from scenario.problems import ScenarioError
 from scenario.validation import format_path
 from service.lifecycle import InvalidTransition
-from service.store import IdempotencyConflict, NotFound
+from service.store import IdempotencyConflict, NotFound, Unavailable
 
 log = logging.getLogger("jettison.api")
 
@@ -25,7 +25,7 @@ def _json(status: int, detail: str, problems: list[dict] | None = None, headers:
     return JSONResponse({"detail": detail, "problems": problems or []}, status_code=status, headers=headers)
 
 
-PLAIN = {NotFound: 404, NotReady: 409, InvalidTransition: 409, IdempotencyConflict: 409}
+PLAIN = {NotFound: 404, NotReady: 409, InvalidTransition: 409, IdempotencyConflict: 409, Unavailable: 503}
 
 
 def _plain(status: int):

@@ -9,6 +9,7 @@ service reports and what it resumes from. Every status change goes through
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import threading
 import uuid
@@ -53,6 +54,10 @@ create table if not exists chunks (
 
 class NotFound(Exception):
     """No campaign has this id."""
+
+
+class Unavailable(Exception):
+    """The database cannot record a campaign now; nothing is accepted until it can."""
 
 
 class IdempotencyConflict(Exception):
@@ -103,6 +108,17 @@ class Store:
         self._all: list[sqlite3.Connection] = []
         self._guard = threading.Lock()
         self._conn().executescript(SCHEMA)        # executescript manages its own transaction
+        self._inode = os.stat(self.path).st_ino
+
+    def problem(self) -> str | None:
+        """Why the database cannot keep what it is given, or None. SQLite goes on writing to a file
+        deleted or replaced under it, and those commits are gone at the next start."""
+        try:
+            if os.stat(self.path).st_ino != self._inode:
+                return f"the database {self.path} was replaced while the service ran"
+        except OSError:
+            return f"the database {self.path} is gone"
+        return None
 
     def _conn(self) -> sqlite3.Connection:
         conn = getattr(self._local, "conn", None)
@@ -140,7 +156,17 @@ class Store:
 
     def create(self, name: str, request: dict[str, Any], request_sha256: str, total: int,
                idempotency_key: str | None = None) -> tuple[Campaign, bool]:
-        """A new queued campaign, or the existing one of this idempotency key (second value False)."""
+        """A new queued campaign, or the existing one of this idempotency key (second value False);
+        :class:`Unavailable` when the database cannot keep it (gone, replaced, disk full)."""
+        if (why := self.problem()) is not None:
+            raise Unavailable(why)
+        try:
+            return self._create(name, request, request_sha256, total, idempotency_key)
+        except sqlite3.OperationalError as exc:          # disk full, read-only, I/O error
+            raise Unavailable(f"the database cannot commit: {exc}") from None
+
+    def _create(self, name: str, request: dict[str, Any], request_sha256: str, total: int,
+                idempotency_key: str | None) -> tuple[Campaign, bool]:
         with self._tx() as db:
             if idempotency_key is not None:
                 row = db.execute("select * from campaigns where idempotency_key = ?", (idempotency_key,)).fetchone()

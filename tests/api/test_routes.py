@@ -245,3 +245,17 @@ def test_cli_client_submits_watches_downloads_and_cancels(api, tmp_path, capsys,
     bad.write_text(yaml.safe_dump({**kickoff_campaign(), "simulation": {"t_end": 1.0, "dt": -1}}))
     assert main(["submit", str(bad)]) == 2
     assert "simulation.dt" in capsys.readouterr().err
+
+
+def test_a_database_gone_under_the_service_refuses_new_campaigns_with_503(tmp_path, client):
+    """SQLite would go on committing to the unlinked file and lose those campaigns at the next
+    start: the service says 503 (and /healthz unhealthy) instead of a 202 it cannot keep."""
+    settings = Settings(data_dir=tmp_path, api_token=TOKEN, max_samples=5000, chunk_size=100)
+    with served(settings, client) as url, http(url) as c:
+        assert c.post("/campaigns", json=kickoff_campaign(samples=10, t_end=0.05), headers=AUTH).status_code == 202
+        for f in tmp_path.glob("jettison.sqlite*"):
+            f.unlink()
+        r = c.post("/campaigns", json=kickoff_campaign(samples=10, t_end=0.05, seed=3), headers=AUTH)
+        assert r.status_code == 503 and r.json()["detail"].startswith("the database ")   # gone, or made anew
+        h = c.get("/healthz")
+        assert h.status_code == 503 and h.json()["status"] == "unhealthy"
