@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
 NAME = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -34,6 +34,17 @@ def numbers_only(v: object) -> bool:
     if isinstance(v, list):
         return all(numbers_only(x) for x in v)
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _integral(v: object) -> object:
+    """A count written as a float with no fraction (JSON's ``1e5``) is that integer; anything
+    else goes on to the strict integer check (which refuses booleans, strings and fractions)."""
+    if isinstance(v, float) and v.is_integer():
+        return int(v)
+    return v
+
+
+Count = Annotated[int, BeforeValidator(_integral)]
 
 
 def _nonzero(v: list[float] | None) -> list[float] | None:
@@ -128,7 +139,7 @@ class Ring(Strict):
     center: Vec3
     axis: Vec3
     radius: Positive
-    count: Annotated[int, Field(ge=1, le=4096)]
+    count: Annotated[Count, Field(ge=1, le=4096)]
     @field_validator("axis")
     @classmethod
     def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
@@ -479,7 +490,7 @@ class Simulation(Strict):
     dt: Positive
     integrator: Literal["rk4"] = "rk4"
     baumgarte_eta: NonNegative = 0.0
-    history_every: Annotated[int, Field(ge=1)] = 10
+    history_every: Annotated[Count, Field(ge=1)] = 10
 
 
 # -- dispersions and sampling (SPEC 7) -------------------------------------------------------
@@ -562,8 +573,8 @@ class Correlation(Strict):
 
 class Sampling(Strict):
     method: Literal["random", "lhs", "sobol", "subset"] = "random"
-    samples: Annotated[int, Field(ge=1)] = 1000       # subset: samples per level
-    seed: Annotated[int, Field(ge=0)] = 0
+    samples: Annotated[Count, Field(ge=1)] = 1000       # subset: samples per level
+    seed: Annotated[Count, Field(ge=0)] = 0
     # subset: the fraction of a level kept as seeds (default 0.1; absent for the other methods, so
     # their documents, hashes and chunk folders are what they were)
     p0: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
@@ -577,7 +588,7 @@ class Sensitivity(Strict):
     """Variance-based (Sobol') indices from Saltelli's design of ``samples`` base rows."""
 
     method: Literal["sobol"] = "sobol"
-    samples: Annotated[int, Field(ge=2)] = 1024
+    samples: Annotated[Count, Field(ge=2)] = 1024
 
 
 class Scenario(Strict):

@@ -106,3 +106,13 @@ def test_a_shared_anchor_within_the_limit_is_fine(tmp_path):
     assert copy.deepcopy(doc) == yaml.safe_load(text)
     (tmp_path / "s.yaml").write_text(text)
     load(tmp_path / "s.yaml")
+
+
+def test_a_count_may_be_an_integral_float_but_not_a_fraction_a_boolean_or_a_string():
+    doc = two_bodies()
+    doc["sampling"] = {"samples": 1e3, "seed": 2.0}       # JSON writers give 1e3 as a float
+    assert validate(doc).sampling.samples == 1000
+    for bad in (2.5, True, "10"):
+        doc["sampling"] = {"samples": bad}
+        with pytest.raises(ScenarioError, match="sampling.samples"):
+            validate(doc)
