@@ -123,17 +123,18 @@ def run_chains(plan: Plan, task: ChainTask) -> ChainChunk:
     for step in range(1, int(task.lengths.max(initial=1))):
         live = np.flatnonzero(task.lengths > step)
         cand = subset.propose(xi[live], plan.design.seed, task.level, task.chains[live], step)
-        moved = live[np.any(cand != xi[live], axis=1)]
+        changed = np.any(cand != xi[live], axis=1)
+        moved, cand = live[changed], cand[changed]
         if len(moved):
             ids = (index[moved] + step - 1).astype(np.int64)
-            drawn = plan.design.from_normal(cand[np.isin(live, moved)])
+            drawn = plan.design.from_normal(cand)
             cols, units = simulate_samples(plan.scenario, drawn, ids)
             inputs.append({"sample": ids, **drawn})
             in_units = {"sample": "", **{t: unit_of(t) for t in drawn}}
             samples.append(cols)
             gc = np.asarray(cols["clearance_min"], float)
             take = gc <= task.threshold                   # nan (a failed simulation) is rejected
-            xi[moved[take]] = cand[np.isin(live, moved)][take]
+            xi[moved[take]] = cand[take]
             g[moved[take]] = gc[take]
             src[moved[take]] = ids[take]
         states.append(_states(task.chains[live], step, src[live], g[live], xi[live]))

@@ -71,8 +71,9 @@ class Design:
     @classmethod
     def saltelli(cls, sc: Scenario) -> Design:
         """Saltelli's design of ``sc.sensitivity.samples`` base rows (``rows`` = N (D + 2))."""
+        if sc.sensitivity is None:
+            raise ValueError(f"scenario {sc.name!r} asks for no sensitivity design")
         d = cls.of(sc)
-        assert sc.sensitivity is not None
         return cls(d.dispersions, d.nominal, d.chol, "saltelli", sc.sampling.seed, sc.sensitivity.samples)
 
     @property

@@ -6,6 +6,7 @@ import copy
 
 import numpy as np
 
+from campaign.compute import InProcess
 from core.simulate import Result, simulate
 from scenario.compile import compile_scenario
 from scenario.validation import validate
@@ -87,6 +88,21 @@ def kickoff_campaign(samples: int = 400, seed: int = 7, p_fail: float = 0.1, met
     ]
     doc["sampling"] = {"method": method, "samples": samples, "seed": seed}
     return doc
+
+
+class Counting(InProcess):
+    """An in-process chunk runner that records what it was asked to compute."""
+
+    def __init__(self):
+        self.ranges, self.tasks = [], []
+
+    def chunks(self, plan, ranges):
+        self.ranges.extend(ranges)
+        return super().chunks(plan, ranges)
+
+    def map(self, fn, plan, tasks, keys):
+        self.tasks.extend(keys)
+        return super().map(fn, plan, tasks, keys)
 
 
 def sphere_gap(beta: float, samples: int = 1000, seed: int = 1, method: str = "subset", sigma: float = 0.1,

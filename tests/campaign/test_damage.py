@@ -9,20 +9,7 @@ from scipy.stats import norm
 from campaign import driver, parquet
 from campaign.compute import InProcess
 from scenario.validation import validate
-from tests.helpers import kickoff_campaign, sphere_gap
-
-
-class Counting(InProcess):
-    def __init__(self):
-        self.ranges, self.tasks = [], []
-
-    def chunks(self, plan, ranges):
-        self.ranges.extend(ranges)
-        return super().chunks(plan, ranges)
-
-    def map(self, fn, plan, tasks, keys):
-        self.tasks.extend(keys)
-        return super().map(fn, plan, tasks, keys)
+from tests.helpers import Counting, kickoff_campaign, sphere_gap
 
 
 def flip(path, at=-200):

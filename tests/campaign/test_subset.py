@@ -18,7 +18,7 @@ from campaign.progress import Progress
 from jettison.progress import Bar
 from scenario.problems import ScenarioError
 from scenario.validation import validate
-from tests.helpers import sphere_gap
+from tests.helpers import Counting, sphere_gap
 from workers.cluster import Executor
 
 
@@ -68,15 +68,6 @@ def test_same_rows_whatever_the_chunking_and_the_runner(tmp_path, client):
     for t in ("inputs", "samples", "probabilities", "summary"):
         a, b = (pq.read_table(tmp_path / x / f"{t}.parquet") for x in "ab")
         assert a.equals(b), t
-
-
-class Counting(InProcess):
-    def __init__(self):
-        self.tasks = []
-
-    def map(self, fn, plan, tasks, keys):
-        self.tasks.extend(keys)
-        return super().map(fn, plan, tasks, keys)
 
 
 def test_a_resumed_campaign_recomputes_only_the_lost_chains(tmp_path):
