@@ -49,7 +49,7 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
 
         def column(e):
             def g(tt, yy):
-                aux = rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params)[1]
+                aux = rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params)[2]
                 return events.values(aux, mode, params, model, lay)[0, e]
             g.terminal, g.direction = True, -1
             return g

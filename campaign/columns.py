@@ -47,6 +47,7 @@ def sample_columns(res: Result, model: Model, sample_ids: np.ndarray,
                  ("joint_moment_max", res.joint_moment_max, "N m", 1.0),
                  ("joint_release_time", res.joint_release_time, "s", 1.0),
                  ("joint_drift_max", res.joint_drift_max, "m", 1.0),
+                 ("joint_rotation_drift_max", res.joint_rotation_drift_max, "rad", 1.0),
                  ("separation_distance_end", res.separation_distance_end, "m", 1.0),
                  ("separation_velocity_end", res.separation_velocity_end, "m/s", 1.0),
                  ("relative_angle_end", res.relative_angle_end, "deg", 180.0 / np.pi))
@@ -59,6 +60,8 @@ def sample_columns(res: Result, model: Model, sample_ids: np.ndarray,
         for k, axis in enumerate("pqr"):
             cols[f"{axis}_end.{name}"] = rates[:, n, k]
             units[f"{axis}_end.{name}"] = "rad/s"
+    cols["energy_error"], cols["energy_error_rel"] = res.energy_error, res.energy_error_rel
+    units["energy_error"], units["energy_error_rel"] = "J", ""
     return cols, units
 
 

@@ -25,6 +25,8 @@ class BushingLoads(NamedTuple):
     p_A: np.ndarray        # (B, U, 3) bushing point fixed in A
     p_B: np.ndarray        # (B, U, 3) bushing point fixed in B
     gap: np.ndarray        # (B, U) m, |translational deflection|
+    power: np.ndarray      # (B, U) W, f . d(gap)/dt + m . w_rel in A's axes
+    turn: np.ndarray       # (B, U) rad, |rotational deflection|
 
 
 def loads(kin: Kinematics, model: Model, params: dict, engaged: np.ndarray) -> BushingLoads:
@@ -51,4 +53,6 @@ def loads(kin: Kinematics, model: Model, params: dict, engaged: np.ndarray) -> B
     F, T = pair_loads(kin, a, b, pb.p_W, f_W, m_W)
     # the deflection of a released or disabled bushing is the bodies' separation, not a drift
     return BushingLoads(F, T, np.linalg.norm(f_A, axis=-1), np.linalg.norm(m_A, axis=-1),
-                        pa.p_W, pb.p_W, np.linalg.norm(gap_A, axis=-1) * on[..., 0])
+                        pa.p_W, pb.p_W, np.linalg.norm(gap_A, axis=-1) * on[..., 0],
+                        np.sum(f_A * gapdot_A, axis=-1) + np.sum(m_A * w_rel_A, axis=-1),
+                        np.linalg.norm(theta, axis=-1) * on[..., 0])

@@ -12,6 +12,7 @@ from core.bodies import POS, QUAT, RATE, VEL, Kinematics, kinematics, points
 from core.joints import rows as joint_rows
 from core.joints import static_row_mask
 from core.model import Model
+from core.power import Ledger, body_power, rate_power
 
 
 class Mode(NamedTuple):
@@ -47,27 +48,34 @@ class Aux(NamedTuple):
     bushing_force: np.ndarray     # (B, U)
     bushing_moment: np.ndarray    # (B, U)
     bushing_gap: np.ndarray       # (B, U) m, |translational deflection|
+    bushing_turn: np.ndarray      # (B, U) rad, |rotational deflection|
     redundant: np.ndarray         # (B,) bool
+    power: np.ndarray             # (B, 2) W, the loads' power and absolute power (core.power)
 
 
 def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
-        want_aux: bool = True) -> tuple[np.ndarray, Aux | None]:
-    """State derivative ``(B, N, 13)`` at times ``t (B,)`` and state ``y (B, N, 13)``."""
+        want_aux: bool = True) -> tuple[np.ndarray, np.ndarray, Aux | None]:
+    """State derivative ``(B, N, 13)`` at times ``t (B,)`` and state ``y (B, N, 13)``, the loads'
+    power rates ``(B, 2)`` (``core.power``) and, with ``want_aux``, the evaluation's aux."""
     kin = kinematics(y)
     B, N = y.shape[:2]
     mass = params["body_mass"]
     F = mass[..., None] * gravity.acceleration(model.gravity, kin.r_W, params)
     T = np.zeros_like(F)
+    ledger = Ledger(B)
+    v_rel = kin.v_W - params["stack_velocity"][:, None]      # the balance's frame (core.power)
+    ledger.add(body_power(v_rel, kin.w_W, F, T))
 
     sp_ax = springs.axial(kin, model.spring_body_a, model.spring_body_b,
                           params["spring_attach"], params["spring_direction"], params["body_cg"])
     sp_law = springs.spring_force(sp_ax, params)
     sp_on = mode.spring_contact & params["spring_enabled"]
     if sp_on.any():
-        f, tq = springs.loads(kin, model.spring_body_a, model.spring_body_b, sp_ax,
-                              np.where(sp_on, np.maximum(sp_law, 0.0), 0.0))
+        force = np.where(sp_on, np.maximum(sp_law, 0.0), 0.0)
+        f, tq = springs.loads(kin, model.spring_body_a, model.spring_body_b, sp_ax, force)
         F += f
         T += tq
+        ledger.add(force * sp_ax.sdot)
 
     pu_ax = springs.axial(kin, model.pusher_body_a, model.pusher_body_b,
                           params["pusher_attach"], params["pusher_direction"], params["body_cg"])
@@ -77,24 +85,29 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         f, tq = springs.loads(kin, model.pusher_body_a, model.pusher_body_b, pu_ax, force)
         F += f
         T += tq
+        ledger.add(force * pu_ax.sdot)
 
     U = len(model.bushing_names)
-    bu_f = bu_m = bu_g = np.zeros((B, U))
+    bu_f = bu_m = bu_g = bu_r = np.zeros((B, U))
     if U and mode.bushing_engaged.any():
         bl = bushings.loads(kin, model, params, mode.bushing_engaged)
         F += bl.force
         T += bl.torque
-        bu_f, bu_m, bu_g = bl.f_mag, bl.m_mag, bl.gap
+        ledger.add(bl.power)
+        bu_f, bu_m, bu_g, bu_r = bl.f_mag, bl.m_mag, bl.gap, bl.turn
 
     if len(model.thruster_names) and mode.thruster_on.any():
-        f, tq = thrusters.loads(kin, t, model, params, mode.thruster_start, mode.thruster_on)
+        f, tq, pw = thrusters.loads(kin, t, model, params, mode.thruster_start, mode.thruster_on,
+                                    params["stack_velocity"])
         F += f
         T += tq
+        ledger.add(pw)
 
     if model.aero is not None:
         f, tq = aero.loads(kin, model.aero, params)
         F += f
         T += tq
+        ledger.add(body_power(v_rel, kin.w_W, f, tq))
 
     # Newton-Euler, inertial frame; the gyroscopic torque w x I w is formed in body axes
     R = kin.R_WB
@@ -105,6 +118,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     du[..., :3] = F / mass[..., None]
     du[..., 3:] = np.einsum("bnij,bnj->bni", inv_I_W, T + gyro)
 
+    free = du.copy()
     aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, want_aux)
 
     dy = np.empty_like(y)
@@ -112,10 +126,17 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     dy[..., VEL] = du[..., :3]
     dy[..., QUAT] = quat.derivative(kin.q_WB, kin.w_B)
     dy[..., RATE] = np.einsum("bnji,bnj->bni", R, du[..., 3:])
+    if aux_joint[0].shape[1] and mode.joint_engaged.any():
+        # the constraint loads' power: that of the accelerations the solve added, body by body
+        inertia = params["body_inertia"]
+        before = rate_power(v_rel, kin.w_B, free[..., :3], np.einsum("bnji,bnj->bni", R, free[..., 3:]),
+                            mass, inertia)
+        ledger.add(rate_power(v_rel, kin.w_B, dy[..., VEL], dy[..., RATE], mass, inertia) - before)
     if not want_aux:
-        return dy, None
+        return dy, ledger.rates, None
     # aux_joint holds Aux's leading joint fields, in order
-    return dy, Aux(*aux_joint, sp_ax.s, sp_law, pu_ax.s, bu_f, bu_m, bu_g, redundant)  # type: ignore[call-arg]
+    aux = Aux(*aux_joint, sp_ax.s, sp_law, pu_ax.s, bu_f, bu_m, bu_g, bu_r, redundant, ledger.rates)  # type: ignore[call-arg]
+    return dy, ledger.rates, aux
 
 
 def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np.ndarray,

@@ -1,9 +1,10 @@
 """Events: where the integrator must end a step exactly.
 
 State events are columns of one ``(B, E)`` array of event functions, scaled to be
-dimensionless. A *mode* column is positive while the sample's discrete mode agrees with its
+dimensionless. A *mode* column is non-negative while the sample's discrete mode agrees with its
 state (a spring in contact with positive extension margin, an engaged joint below its force
-limit); when it turns negative inside a step, the step is cut at its root and the action runs.
+limit); when it turns strictly negative inside a step, the step is cut at its root and the
+action runs (``live``).
 A *kink* column (a table breakpoint) only ends a step where it changes sign.
 Scheduled events (release times, thrust-table breakpoints, history points, t_end) are met by
 shortening the step to land on them.
@@ -84,6 +85,19 @@ def values(aux: Aux, mode: Mode, params: dict, model: Model, lay: Layout) -> np.
     out[:, lay.bushing_force] = _limit(aux.bushing_force, params["bushing_force_limit"], beng)
     out[:, lay.bushing_moment] = _limit(aux.bushing_moment, params["bushing_moment_limit"], beng)
     return out
+
+
+def live(ev0: np.ndarray, kink: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orientation ``sign0 (B, E)`` and liveness of the event columns ``ev0`` at a step's start.
+
+    A mode column agrees with its state while it is >= 0 and fires when it turns strictly
+    negative; a kink column fires when it changes sign. The strict inequality matters: the
+    state just past a located root can sit at exactly zero (an extension equal to the stroke
+    to the last bit), and the toggled mode's column is then -0.0; read as "due", it toggled the
+    mode straight back and a spring pushed on past its stroke (issue 12).
+    """
+    sign0 = np.where(kink, np.sign(ev0), 1.0)
+    return sign0, np.where(kink, sign0 * ev0 > 0.0, ev0 >= 0.0)
 
 
 def apply(fired: np.ndarray, mode: Mode, lay: Layout) -> tuple[np.ndarray, np.ndarray]:

@@ -1,9 +1,12 @@
-"""Classic fourth-order Runge-Kutta with a step size per sample.
+"""One explicit Runge-Kutta step per sample, with a step size per sample (``core.tableau``).
 
-The stepping contract: ``step(f, t, y, h, k1) -> y1`` for times ``t (B,)``, states
-``y (B, N, 13)``, step sizes ``h (B,)`` and the derivative ``k1`` already known at ``(t, y)``
-(the end-of-step derivative of the previous step). Quaternions are projected back onto the
-unit sphere after the step.
+The stepping contract: ``step(f, t, y, h, k1, q1) -> (y1, dq)`` for times ``t (B,)``, states
+``y (B, N, 13)``, step sizes ``h (B,)`` and the derivative ``k1`` and quadrature rates ``q1 (B, Q)``
+already known at ``(t, y)`` (the end-of-step evaluation of the previous step). ``f(t, y)`` returns
+the derivative and the rates ``(B, Q)``; the rates (the loads' power, for the work balance) are
+integrated with the state's own weights, as extra state components would be, and ``dq (B, Q)``
+is their increment over the step. Quaternions are projected back onto the unit sphere after the
+step.
 """
 
 from __future__ import annotations
@@ -13,21 +16,29 @@ from collections.abc import Callable
 import numpy as np
 
 from core.bodies import QUAT
+from core.tableau import RK4, Tableau
 
-Rhs = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-# Butcher tableau of RK4
-C = (0.0, 0.5, 0.5, 1.0)
-WEIGHTS = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+Rhs = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
-def step(f: Rhs, t: np.ndarray, y: np.ndarray, h: np.ndarray, k1: np.ndarray) -> np.ndarray:
-    """One RK4 step of sizes ``h (B,)`` from ``(t, y)``."""
+def step(f: Rhs, t: np.ndarray, y: np.ndarray, h: np.ndarray, k1: np.ndarray, q1: np.ndarray,
+         tableau: Tableau = RK4) -> tuple[np.ndarray, np.ndarray]:
+    """One step of sizes ``h (B,)`` from ``(t, y)``: the new states and the quadratures' increments."""
     hb = h[:, None, None]
-    k2 = f(t + 0.5 * h, y + (0.5 * hb) * k1)
-    k3 = f(t + 0.5 * h, y + (0.5 * hb) * k2)
-    k4 = f(t + h, y + hb * k3)
-    y1 = y + (hb / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    ks, qs = [k1], [q1]
+    for i in range(1, len(tableau.c)):
+        yi = y
+        for j in range(i):
+            if tableau.a[i][j] != 0.0:
+                yi = yi + (tableau.a[i][j] * hb) * ks[j]
+        k, q = f(t + tableau.c[i] * h, yi)
+        ks.append(k)
+        qs.append(q)
+    acc, qacc = tableau.b[0] * k1, tableau.b[0] * q1
+    for b, k, q in zip(tableau.b[1:], ks[1:], qs[1:], strict=True):
+        acc = acc + b * k
+        qacc = qacc + b * q
+    y1 = y + hb * acc
     q = y1[..., QUAT]
     y1[..., QUAT] = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return y1
+    return y1, h[:, None] * qacc

@@ -20,8 +20,10 @@ from core import quaternion as quat
 from core.bodies import QUAT, initial_state, kinematics
 from core.dynamics import Aux, Mode, point_separation, rhs
 from core.model import Model, Params
+from core.power import QUADRATURES, kinetic_energy
 
 OK, FAILED = 0, 1
+ROUNDING = 8.0 * np.finfo(float).eps     # relative rounding of a kinetic energy, floor of its scale
 ENGINES = ("auto", "numba", "numpy")
 
 
@@ -54,12 +56,15 @@ class Result:
     joint_moment_max: np.ndarray  # (B, J) N m
     joint_release_time: np.ndarray  # (B, J) s, nan if never
     joint_drift_max: np.ndarray   # (B, J) m
+    joint_rotation_drift_max: np.ndarray  # (B, J) rad
     separation_distance_end: np.ndarray   # (B, J) m
     separation_velocity_end: np.ndarray   # (B, J) m/s
     relative_angle_end: np.ndarray        # (B, J) rad
     y_end: np.ndarray             # (B, N, 13)
     t_end: np.ndarray             # (B,)
     steps: np.ndarray             # (B,) accepted steps
+    energy_error: np.ndarray      # (B,) J, kinetic-energy change minus the loads' work
+    energy_error_rel: np.ndarray  # (B,) the same over the integral of the absolute powers
     history: History
 
 
@@ -96,6 +101,9 @@ class _Run:
         self.f_max = np.zeros((B, L + U))
         self.m_max = np.zeros((B, L + U))
         self.drift = np.zeros((B, L + U))
+        self.drift_rot = np.zeros((B, L + U))
+        self.work = np.zeros((B, QUADRATURES))
+        self.ke0 = kinetic_energy(self.y, params["body_mass"], params["body_inertia"], params["stack_velocity"])
         self.next_hist = np.zeros(B)
         self.hist_mask = np.zeros(B, bool)
         self.hist_mask[history_samples] = True
@@ -103,7 +111,7 @@ class _Run:
 
     # -- evaluation on a subset ------------------------------------------------------------
     def f(self, mode, params):
-        return lambda t, y: rhs(t, y, mode, self.model, params, want_aux=False)[0]
+        return lambda t, y: rhs(t, y, mode, self.model, params, want_aux=False)[:2]
 
     def params_of(self, idx: np.ndarray) -> Params:
         """The parameter block of the sorted sample indices ``idx``, uncopied for the whole batch."""
@@ -121,7 +129,7 @@ class _Run:
             getattr(self.history, name).extend(getattr(h, name))
 
     def end_eval(self, t, y, mode, params):
-        k, aux = rhs(t, y, mode, self.model, params)
+        k, _, aux = rhs(t, y, mode, self.model, params)
         return k, aux, events.values(aux, mode, params, self.model, self.lay)
 
 
@@ -174,6 +182,7 @@ def _integrate(run: _Run) -> None:
     _scheduled_actions(run, all_idx)
     k, aux, ev = run.end_eval(run.t, run.y, run.mode, params)
     k, aux, ev = _settle(run, all_idx, k, aux, ev)
+    q = aux.power.copy()
     _metrics(run, all_idx, aux)
     _record(run, all_idx, aux)
     active = np.ones(B, bool)
@@ -183,21 +192,20 @@ def _integrate(run: _Run) -> None:
         sub = _identity if full else _rows(idx)
         p = run.params_of(idx)
         mode = run.mode if full else run.mode.take(idx)
-        t0, y0, k0, ev0 = sub(run.t), sub(run.y), sub(k), sub(ev)
+        t0, y0, k0, q0, ev0 = sub(run.t), sub(run.y), sub(k), sub(q), sub(ev)
         h = _step_size(run, idx, t0, mode, p)
         t1 = t0 + h
         nxt = _next_times(run, idx, t0, mode, p)
         t1 = np.where(np.abs(t1 - nxt) <= run.tol, nxt, t1)
-        y1 = integrator.step(run.f(mode, p), t0, y0, h, k0)
+        y1, dq = integrator.step(run.f(mode, p), t0, y0, h, k0, q0)
         k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
-        sign0 = np.where(run.lay.kink, np.sign(ev0), 1.0)
-        live = sign0 * ev0 > 0.0
-        crossed = (live & (sign0 * ev1 <= 0.0)).any(axis=1)
+        sign0, live = events.live(ev0, run.lay.kink)
+        crossed = (live & (sign0 * ev1 < 0.0)).any(axis=1)
         if crossed.any():
             c = np.flatnonzero(crossed)
-            y1, k1, aux1, ev1, t1 = _locate(run, c, (t0, y0, k0, ev0, h), sign0, live, mode, p,
-                                            (y1, k1, aux1, ev1, t1))
-        fired = live & (sign0 * ev1 <= 0.0)
+            y1, k1, aux1, ev1, t1, dq = _locate(run, c, (t0, y0, k0, q0, ev0, h), sign0, live, mode, p,
+                                                (y1, k1, aux1, ev1, t1, dq))
+        fired = live & (sign0 * ev1 < 0.0)
         bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2)))
         for i in np.flatnonzero(bad):
             run.status[idx[i]] = FAILED
@@ -206,6 +214,7 @@ def _integrate(run: _Run) -> None:
         gi = idx[good]
         run.t[gi], run.y[gi] = t1[good], y1[good]
         run.steps[gi] += 1
+        run.work[gi] += dq[good]
         aux_g = _take_aux(aux1, good)
         _metrics(run, gi, aux_g)
         # actions: state events, then the scheduled releases at the new time
@@ -221,7 +230,7 @@ def _integrate(run: _Run) -> None:
             kc, auxc, evc = _settle(run, ci, kc, auxc, evc)
             kg[changed], evg[changed] = kc, evc
             aux_g = _put_aux(aux_g, changed, auxc)
-        k[gi], ev[gi] = kg, evg
+        k[gi], ev[gi], q[gi] = kg, evg, aux_g.power
         _record(run, gi, aux_g)
         active[idx[bad]] = False
         active[gi] = run.t[gi] < model.t_end - run.tol
@@ -246,10 +255,10 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
 
     Illinois-modified regula falsi on ``phi(theta) = min_e sign0_e * ev_e(t0 + theta h)``; the
     step ends just past the root (the ``hi`` end of the bracket), where the fired columns are
-    the live columns that are no longer positive.
+    the live columns that have turned negative (``core.events.live`` gives the convention).
     """
-    t0, y0, k0, ev0, h = (a[c] for a in start)
-    y1, k1, aux1, ev1, t1 = end
+    t0, y0, k0, q0, ev0, h = (a[c] for a in start)
+    y1, k1, aux1, ev1, t1, dq = end
     pc, mc = p.take(c), mode.take(c)
     s0, lv = sign0[c], live[c]
 
@@ -258,7 +267,7 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
 
     lo, hi = np.zeros(len(c)), np.ones(len(c))
     f_lo, f_hi = phi(ev0), phi(ev1[c])
-    best = (y1[c], k1[c], _take_aux(aux1, c), ev1[c], t1[c])
+    best = (y1[c], k1[c], _take_aux(aux1, c), ev1[c], t1[c], dq[c])
     side = np.zeros(len(c), int)
     f = run.f(mc, pc)
     for _ in range(events.MAX_ROOT_ITER):
@@ -268,25 +277,25 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
         width = hi - lo
         theta = np.clip(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width, hi - 1e-3 * width)
         hh = theta * h
-        yt = integrator.step(f, t0, y0, hh, k0)
+        yt, dqt = integrator.step(f, t0, y0, hh, k0, q0)
         tt = t0 + hh
         kt, auxt, evt = run.end_eval(tt, yt, mc, pc)
         ft = phi(evt)
-        neg = (ft <= 0.0) & ~done
-        pos = (ft > 0.0) & ~done
+        neg = (ft < 0.0) & ~done
+        pos = (ft >= 0.0) & ~done
         # Illinois: halve the retained end's value when the same end moves twice in a row
         f_lo = np.where(neg & (side == -1), 0.5 * f_lo, f_lo)
         f_hi = np.where(pos & (side == 1), 0.5 * f_hi, f_hi)
         hi, f_hi = np.where(neg, theta, hi), np.where(neg, ft, f_hi)
         lo, f_lo = np.where(pos, theta, lo), np.where(pos, ft, f_lo)
         side = np.where(neg, -1, np.where(pos, 1, side))
-        best = _merge(best, neg, (yt, kt, auxt, evt, tt))
-    y1, k1, ev1, t1 = y1.copy(), k1.copy(), ev1.copy(), t1.copy()
-    yb, kb, auxb, evb, tb = best
-    y1[c], k1[c], ev1[c], t1[c] = yb, kb, evb, tb
+        best = _merge(best, neg, (yt, kt, auxt, evt, tt, dqt))
+    y1, k1, ev1, t1, dq = y1.copy(), k1.copy(), ev1.copy(), t1.copy(), dq.copy()
+    yb, kb, auxb, evb, tb, dqb = best
+    y1[c], k1[c], ev1[c], t1[c], dq[c] = yb, kb, evb, tb, dqb
     mask = np.zeros(len(t1), bool)
     mask[c] = True
-    return y1, k1, _put_aux(aux1, mask, auxb), ev1, t1
+    return y1, k1, _put_aux(aux1, mask, auxb), ev1, t1, dq
 
 
 def _take_aux(aux: Aux, sel) -> Aux:
@@ -349,7 +358,7 @@ def _settle(run: _Run, gi: np.ndarray, k, aux: Aux, ev):
     or right after another release), until the mode agrees with the state."""
     not_kink = ~run.lay.kink
     for _ in range(4 * run.lay.n + 1):
-        due = (ev <= 0.0) & not_kink
+        due = (ev < 0.0) & not_kink
         rows = due.any(axis=1)
         if not rows.any():
             break
@@ -372,9 +381,11 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     force = np.concatenate((aux.joint_force, aux.bushing_force), axis=1)
     moment = np.concatenate((aux.joint_moment, aux.bushing_moment), axis=1)
     drift = np.concatenate((aux.joint_drift, aux.bushing_gap), axis=1)
+    drift_rot = np.concatenate((aux.joint_drift_rot, aux.bushing_turn), axis=1)
     run.f_max[gi] = np.maximum(run.f_max[gi], force)
     run.m_max[gi] = np.maximum(run.m_max[gi], moment)
     run.drift[gi] = np.maximum(run.drift[gi], drift)
+    run.drift_rot[gi] = np.maximum(run.drift_rot[gi], drift_rot)
     if run.model.clearance.n_pair:
         cl = clearance.evaluate(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
         better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
@@ -417,6 +428,12 @@ def _result(run: _Run) -> Result:
     warnings = [["redundant constraints: joint loads are the minimum-norm split"] if r else []
                 for r in run.redundant]
     failed = run.status == FAILED
+    ke = kinetic_energy(run.y, params["body_mass"], params["body_inertia"], params["stack_velocity"])
+    error = ke - run.ke0 - run.work[:, 0]
+    # below the rounding of the kinetic energy itself no change can be measured: a sample on
+    # which nothing works (a stack at 1.8 km/s, the bodies held still) is not a 0/0
+    scale = np.maximum(run.work[:, 1], ROUNDING * np.maximum(ke, run.ke0))
+    error_rel = np.where(scale > 0.0, error / np.where(scale > 0.0, scale, 1.0), 0.0)
     nan_if_failed = lambda x: np.where(failed.reshape((-1,) + (1,) * (x.ndim - 1)), np.nan, x)  # noqa: E731
     return Result(
         joint_names=tuple(model.joint_names) + tuple(model.bushing_names),
@@ -424,7 +441,8 @@ def _result(run: _Run) -> Result:
         clearance_min=nan_if_failed(run.cl_min), clearance_min_time=nan_if_failed(run.cl_time),
         joint_force_max=nan_if_failed(run.f_max), joint_moment_max=nan_if_failed(run.m_max),
         joint_release_time=run.release, joint_drift_max=nan_if_failed(run.drift),
+        joint_rotation_drift_max=nan_if_failed(run.drift_rot),
         separation_distance_end=nan_if_failed(sep), separation_velocity_end=nan_if_failed(rate),
         relative_angle_end=nan_if_failed(rel), y_end=run.y, t_end=run.t, steps=run.steps,
-        history=run.history,
+        energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel), history=run.history,
     )

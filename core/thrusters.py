@@ -11,8 +11,10 @@ from core.tables import interp
 
 
 def loads(kin: Kinematics, t: np.ndarray, model: Model, params: dict, start: np.ndarray,
-          started: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body forces and torques (B, N, 3) of the thrusters ``started (B, T)`` at ``start``.
+          started: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Body forces and torques (B, N, 3) of the thrusters ``started (B, T)`` at ``start``, and
+    each thruster's power ``(B, T)``: its force on the velocity of its point relative to ``v0 (B, 3)``
+    (the work balance's frame, ``core.power``).
 
     Starting is a mode switched between steps, so a step that ends at the start instant
     integrates no thrust, whatever its last stage evaluates.
@@ -23,7 +25,8 @@ def loads(kin: Kinematics, t: np.ndarray, model: Model, params: dict, start: np.
     thrust = np.where(on, interp(tau, params["thruster_time"], params["thruster_force"]), 0.0)
     p = points(kin, body, params["thruster_point"], params["body_cg"])
     d_W = body_axes(kin, body, params["thruster_direction"])
-    return body_loads(kin, body, p.p_W, thrust[..., None] * d_W)
+    f_W = thrust[..., None] * d_W
+    return (*body_loads(kin, body, p.p_W, f_W), np.sum(f_W * (p.v_W - v0[:, None]), axis=-1))
 
 
 def burning(t: np.ndarray, params: dict, start: np.ndarray, started: np.ndarray) -> np.ndarray:

@@ -29,10 +29,12 @@ def two_bodies(joints=(), forces=(), t_end=0.5, dt=1e-3, history_every=1, **extr
     return doc
 
 
-def run(doc: dict, overrides=None, batch: int = 1, history=(0,)) -> tuple[Result, object, object]:
+def run(doc: dict, overrides=None, batch: int = 1, history=(0,), engine: str = "auto") -> tuple[Result, object, object]:
+    """Validate, compile and simulate ``doc``; history samples always run on the numpy path, so a
+    test of the kernel passes ``history=()``."""
     sc = validate(doc)
     model, params = compile_scenario(sc, overrides, batch)
-    return simulate(model, params, history_samples=list(history)), model, params
+    return simulate(model, params, history_samples=list(history), engine=engine), model, params
 
 
 def history_states(res: Result, sample: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -23,7 +23,12 @@ HERE = Path(__file__).parent
 numba_config: Any = _numba_config     # its settings are module attributes made at import
 
 
-def cache_dir(sources: Path = HERE) -> Path:
+# modules outside this package whose constants the kernel compiles in (a tableau, root-finding
+# tolerances, the solve's regularisation, the atmosphere's layers, the clearance tie)
+BAKED = tuple(HERE.parent / name for name in ("tableau.py", "events.py", "cfe.py", "clearance.py", "atmosphere.py"))
+
+
+def cache_dir(sources: Path = HERE, baked: tuple[Path, ...] = BAKED) -> Path:
     """Where the kernel's compiled code is cached: under numba's ``NUMBA_CACHE_DIR`` when it is set,
     else the user's cache folder (``$XDG_CACHE_HOME``, else ``~/.cache``), never beside the sources
     (an installed package may be read-only, or owned by another user).
@@ -32,8 +37,11 @@ def cache_dir(sources: Path = HERE) -> Path:
     compiled code of every module here: an edit to ``forces.py`` alone would keep running the old
     code. So the folder is named for the digest of all the package's sources, and code compiled
     from other sources is never found (nothing is deleted, nothing is written into the package).
+    The digest covers ``baked`` too: the modules outside the package whose constants the kernel
+    compiles in (an edit to the tableau alone would otherwise keep the old steps).
     """
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(sources.glob("*.py")))).hexdigest()[:16]
+    files = sorted(sources.glob("*.py")) + [p for p in baked if p.exists()]
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in files)).hexdigest()[:16]
     if numba_config.CACHE_DIR:
         folder = Path(numba_config.CACHE_DIR) / f"jettison-kernel-{digest}"
     else:
@@ -68,7 +76,7 @@ from core.model import Model, Params  # noqa: E402
 __all__ = ["RUNNING", "integrate"]
 
 # the running arrays of core.simulate that the kernel reads and writes, in stepper.Out's order
-RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift")
+RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift", "drift_rot", "work")
 
 
 # samples per parameter block: the block of 1e5 samples was 290 MB, built in 2 s (4 % of the run,

@@ -41,7 +41,9 @@ from core.fused.layout import (
     W_R,
     W_T,
     W_TAB,
+    W_WW,
 )
+from core.fused.power import add_power, velocity
 from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_quaternion, sub
 
 DEG = 180.0 / math.pi
@@ -135,9 +137,9 @@ def table(st, w, t, body, pose, out):
 
 
 @njit(**JIT)
-def loads(y, p, st, w):
+def loads(y, p, st, w, aux):
     """Aerodynamic forces and torques of every aero body into ``w[W_F]``, ``w[W_T]``
-    (``core.aero.loads``)."""
+    (``core.aero.loads``), and each body's power ``F . v + T . w`` into ``aux``."""
     C, tmp = st[W_AC], st[W_AC] + 6
     for n in range(st[N_BODY]):
         flight_state(y, p, st, w, n)
@@ -165,6 +167,8 @@ def loads(y, p, st, w):
         arm = sub(at(p, st[P_AE_POINT] + 3 * k), at(p, st[P_CG] + 3 * n))
         m_B = cross(arm, f_B)
         r = st[W_R] + 9 * n
-        add_to(w, st[W_F] + 3 * n, mul(w, r, f_B))
-        add_to(w, st[W_T] + 3 * n, mul(w, r, (qSL * w[C + 3] + m_B[0], qSL * w[C + 4] + m_B[1],
-                                                     qSL * w[C + 5] + m_B[2])))
+        f_W = mul(w, r, f_B)
+        t_W = mul(w, r, (qSL * w[C + 3] + m_B[0], qSL * w[C + 4] + m_B[1], qSL * w[C + 5] + m_B[2]))
+        add_to(w, st[W_F] + 3 * n, f_W)
+        add_to(w, st[W_T] + 3 * n, t_W)
+        add_power(st, aux, dot(f_W, velocity(y, p, st, n)) + dot(t_W, at(w, st[W_WW] + 3 * n)))

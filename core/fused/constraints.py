@@ -20,6 +20,7 @@ from core.fused.kin import point
 from core.fused.layout import (
     A_JANGLE,
     A_JD,
+    A_JDR,
     A_JF,
     A_JM,
     A_JTRAVEL,
@@ -113,6 +114,7 @@ def assemble(y, p, st, w, mode, aux):
             m += 1
         aux[st[A_JD] + j] = math.sqrt(drift2)
         w_rel = sub(wB, wA)
+        drift2 = 0.0
         for r in range(3):
             if not st[st[S_J_BLOCKED] + 6 * j + 3 + r]:
                 continue
@@ -120,10 +122,12 @@ def assemble(y, p, st, w, mode, aux):
             bj = at(w, eb + 3 * st[st[S_J_ROT] + 6 * j + 2 * r + 1])
             n = cross(bj, ai)
             g = dot(ai, bj)
+            drift2 += g * g
             gdot = dot(w_rel, n)
             bias = dot(w_rel, add(cross(cross(wB, bj), ai), cross(bj, cross(wA, ai))))
             _row(st, w, m, a, b, j, 1, (0.0, 0.0, 0.0), scale(-1.0, n), n, -(bias + 2.0 * eta * gdot + eta * eta * g), n)
             m += 1
+        aux[st[A_JDR] + j] = math.sqrt(drift2)
     return m
 
 
@@ -249,7 +253,7 @@ def any_engaged(st, mode):
 def clear(st, aux):
     """Zero the joint aux: the values of a joint that is not engaged (``core.dynamics``)."""
     for j in range(st[N_JOINT]):
-        for key in (A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE):
+        for key in (A_JF, A_JM, A_JD, A_JDR, A_JTRAVEL, A_JANGLE):
             aux[st[key] + j] = 0.0
 
 

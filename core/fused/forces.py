@@ -14,11 +14,13 @@ import math
 from numba import njit
 
 from core.fused import aero, constraints
-from core.fused.kin import point, position
+from core.fused.kin import point
 from core.fused.layout import (
     A_BF,
     A_BG,
     A_BM,
+    A_BR,
+    A_POW,
     A_PU_S,
     A_SP_LAW,
     A_SP_S,
@@ -73,10 +75,12 @@ from core.fused.layout import (
     S_T_BODY,
     W_DU,
     W_F,
+    W_PB,
     W_R,
     W_T,
     W_WW,
 )
+from core.fused.power import add_power, point_velocity, rate_power, velocity
 from core.fused.vec import (
     JIT,
     SMALL,
@@ -147,8 +151,8 @@ def pair_load(y, st, w, a, b, pt, f):
 def bushing(y, p, st, w, m, aux, u):
     """Bushing u's loads while engaged and enabled, and its aux (``core.bushings.loads``): the
     deflection and its rate in A's axes, the relative rotation vector."""
-    fa, ma, ga = st[A_BF] + u, st[A_BM] + u, st[A_BG] + u
-    aux[fa], aux[ma], aux[ga] = 0.0, 0.0, 0.0
+    fa, ma, ga, ta = st[A_BF] + u, st[A_BM] + u, st[A_BG] + u, st[A_BR] + u
+    aux[fa], aux[ma], aux[ga], aux[ta] = 0.0, 0.0, 0.0, 0.0
     if m[st[M_BU_ENGAGED] + u] == 0.0 or p[st[P_BU_ON] + u] == 0.0:
         return
     a, b = st[st[S_BU_A] + u], st[st[S_BU_B] + u]
@@ -170,15 +174,19 @@ def bushing(y, p, st, w, m, aux, u):
     m_W = mul(w, ra, m_A)
     add_to(w, st[W_T] + 3 * b, m_W)
     add_to(w, st[W_T] + 3 * a, m_W, -1.0)
-    aux[fa], aux[ma], aux[ga] = norm(f_A), norm(m_A), norm(gap)
+    aux[fa], aux[ma], aux[ga], aux[ta] = norm(f_A), norm(m_A), norm(gap), norm(theta)
+    add_power(st, aux, dot(f_A, gapdot) + dot(m_A, w_rel))
 
 
 @njit(**JIT)
 def applied(t, y, p, st, w, m, aux):
     """Gravity and the force elements into the body forces and torques ``w[W_F]``, ``w[W_T]``."""
+    aux[st[A_POW]], aux[st[A_POW] + 1] = 0.0, 0.0
     for n in range(st[N_BODY]):
-        store(w, st[W_F] + 3 * n, scale(p[st[P_MASS] + n], gravity(p, st, (y[n, 0], y[n, 1], y[n, 2]))))
+        f = scale(p[st[P_MASS] + n], gravity(p, st, (y[n, 0], y[n, 1], y[n, 2])))
+        store(w, st[W_F] + 3 * n, f)
         store(w, st[W_T] + 3 * n, (0.0, 0.0, 0.0))
+        add_power(st, aux, dot(f, velocity(y, p, st, n)))
     for e in range(st[N_SPRING]):
         a, b = st[st[S_SP_A] + e], st[st[S_SP_B] + e]
         s, sdot, pt, d = axial(y, p, st, w, a, b, at(p, st[P_SP_ATTACH] + 3 * e), at(p, st[P_SP_DIR] + 3 * e))
@@ -186,15 +194,17 @@ def applied(t, y, p, st, w, m, aux):
         aux[st[A_SP_S] + e], aux[st[A_SP_LAW] + e] = s, law
         if m[st[M_SP_CONTACT] + e] != 0.0 and p[st[P_SP_ON] + e] != 0.0:
             pair_load(y, st, w, a, b, pt, scale(max(law, 0.0), d))
+            add_power(st, aux, max(law, 0.0) * sdot)
     K = st[K_PUSHER]
     for e in range(st[N_PUSHER]):
         a, b = st[st[S_PU_A] + e], st[st[S_PU_B] + e]
-        s, _, pt, d = axial(y, p, st, w, a, b, at(p, st[P_PU_ATTACH] + 3 * e), at(p, st[P_PU_DIR] + 3 * e))
+        s, sdot, pt, d = axial(y, p, st, w, a, b, at(p, st[P_PU_ATTACH] + 3 * e), at(p, st[P_PU_DIR] + 3 * e))
         aux[st[A_PU_S] + e] = s
         if m[st[M_PU_CONTACT] + e] != 0.0 and p[st[P_PU_ON] + e] != 0.0:
             x = t if st[st[S_PU_BYTIME] + e] else s
             f = interp(x, p, st[P_PU_X] + K * e, st[P_PU_F] + K * e, K)
             pair_load(y, st, w, a, b, pt, scale(max(f, 0.0), d))
+            add_power(st, aux, max(f, 0.0) * sdot)
     for u in range(st[N_BUSHING]):
         bushing(y, p, st, w, m, aux, u)
     KT = st[K_THRUSTER]
@@ -204,11 +214,12 @@ def applied(t, y, p, st, w, m, aux):
             tau = max(t - m[st[M_T_START] + e], 0.0)
             f = scale(interp(tau, p, st[P_T_TIME] + KT * e, st[P_T_F] + KT * e, KT),
                       mul(w, st[W_R] + 9 * n, at(p, st[P_T_DIR] + 3 * e)))
-            _, arm = position(y, p, st, w, n, at(p, st[P_T_POINT] + 3 * e))
+            _, v, arm = point(y, p, st, w, n, at(p, st[P_T_POINT] + 3 * e))
             add_to(w, st[W_F] + 3 * n, f)
             add_to(w, st[W_T] + 3 * n, cross(arm, f))
+            add_power(st, aux, dot(f, point_velocity(p, st, v)))
     if st[N_AERO]:
-        aero.loads(y, p, st, w)
+        aero.loads(y, p, st, w, aux)
 
 
 @njit(**JIT)
@@ -238,13 +249,17 @@ def rhs(t, y, dy, p, st, w, m, aux):
         if joints:      # the constraint solve works on [a_W, alpha_W]
             store(w, st[W_DU] + 6 * n, acc)
             store(w, st[W_DU] + 6 * n + 3, mul(w, r, dw_B))
+            w[st[W_PB] + n] = rate_power(y, p, st, n, acc, dw_B)
     constraints.clear(st, aux)
     if not joints:
         return True
     ok = constraints.apply(y, p, st, w, m, aux)
     for n in range(st[N_BODY]):
         du = st[W_DU] + 6 * n
-        dy[n, 3], dy[n, 4], dy[n, 5] = w[du], w[du + 1], w[du + 2]
+        acc = (w[du], w[du + 1], w[du + 2])
         dw = mul_t(w, st[W_R] + 9 * n, at(w, du + 3))
+        dy[n, 3], dy[n, 4], dy[n, 5] = acc[0], acc[1], acc[2]
         dy[n, 10], dy[n, 11], dy[n, 12] = dw[0], dw[1], dw[2]
+        # the constraint loads' power: that of the accelerations the solve added
+        add_power(st, aux, rate_power(y, p, st, n, acc, dw) - w[st[W_PB] + n])
     return ok

@@ -23,6 +23,7 @@ import numpy as np
 from core.aero import FLIGHT_AXES, POSE_AXES
 from core.joints import static_row_mask
 from core.model import Model, Params
+from core.power import QUADRATURES
 
 # counts and settings
 N_BODY, N_SPRING, N_PUSHER, N_JOINT, N_THRUSTER, K_PUSHER, K_THRUSTER, N_PAIR, GRAV, N_EVENT = range(10)
@@ -47,7 +48,7 @@ A_JF, A_JM, A_JD, A_JTRAVEL, A_JANGLE, A_SP_S, A_SP_LAW, A_PU_S, N_A, N_W = rang
 # aerodynamics: counts and settings, per-sample fields, topology and table descriptors, work
 (N_AERO, ATM, RADIAL, P_AE_AREA, P_AE_LEN, P_AE_POINT, P_AE_FSCALE, P_AE_CSCALE, P_AE_ISCALE, P_AE_ALT0,
  P_AE_UP, P_AE_RE, P_ATM_RHO, P_ATM_A, S_AE_BODY, S_AE_REL, S_AE_FREE, S_AE_INTER, S_TB, W_TAB, W_FS, W_IX, W_IW,
- W_AC, N_ST) = range(127, 152)
+ W_AC, A_POW, W_PB, A_JDR, A_BR, P_V0, N_ST) = range(127, 157)
 # settings in the P_CONST block
 C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL = range(5)
 KINDS = ("ps", "pc", "pt", "cc")
@@ -113,6 +114,7 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                       (P_INV_INERTIA, "body_inv_inertia")):
         put(key, params[name])
     put(P_G_VECTOR, g("gravity_vector", (3,)))
+    put(P_V0, params["stack_velocity"])
     for key, name in ((P_G_MU, "gravity_mu"), (P_G_J2, "gravity_j2"), (P_G_RADIUS, "gravity_radius"),
                       (P_ETA, "baumgarte_eta")):
         put(key, g(name, ()))
@@ -204,7 +206,8 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
                       (W_EA, 9), (W_EB, 9), (W_J, 12 * Kr), (W_JM, 12 * Kr), (W_C, Kr), (W_AXES, 3 * Kr),
                       (W_A, Kr * Kr), (W_CH, Kr * Kr), (W_CHINV, Kr * Kr), (W_RHS, Kr), (W_X, Kr), (W_RES, Kr),
                       (W_DX, Kr), (W_S, Kr), (W_BODY, 2 * Kr), (W_KIND, Kr), (W_JOINT, Kr), (W_INV_M, N), (W_CHD, Kr),
-                      (W_TAB, len(table)), (W_FS, 4 * N), (W_IX, n_axes), (W_IW, n_axes), (W_AC, 12)):
+                      (W_TAB, len(table)), (W_FS, 4 * N), (W_IX, n_axes), (W_IW, n_axes), (W_AC, 12),
+                      (W_PB, N)):
         st[key], addr = addr, addr + size
     st[N_W] = addr
     addr = 0
@@ -214,7 +217,8 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
     st[N_M] = addr
     addr = 0
     for key, size in ((A_JF, L), (A_JM, L), (A_JD, L), (A_JTRAVEL, L), (A_JANGLE, L), (A_SP_S, Ns), (A_SP_LAW, Ns),
-                      (A_PU_S, Np), (A_BF, U), (A_BM, U), (A_BG, U)):
+                      (A_PU_S, Np), (A_BF, U), (A_BM, U), (A_BG, U), (A_POW, QUADRATURES),
+                      (A_JDR, L), (A_BR, U)):
         st[key], addr = addr, addr + size
     st[N_A] = addr
     header = np.zeros(N_ST, np.int64)

@@ -23,11 +23,14 @@ from core.fused.layout import (
     A_BF,
     A_BG,
     A_BM,
+    A_BR,
     A_JANGLE,
     A_JD,
+    A_JDR,
     A_JF,
     A_JM,
     A_JTRAVEL,
+    A_POW,
     A_PU_S,
     A_SP_LAW,
     A_SP_S,
@@ -82,12 +85,15 @@ from core.fused.layout import (
     S_J_TRAVEL,
     S_T_AFTER,
 )
-from core.fused.vec import ALLOCATING, JIT
+from core.fused.vec import ALLOCATING, JIT, SMALL
+from core.tableau import RK4
 
-Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift"])
+Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift",
+                         "drift_rot", "work"])
 
 DONE, DEFER = 0, 2
 INF = math.inf
+_C, _A, _B, _S = RK4.c, RK4.a, RK4.b, len(RK4.c)
 
 
 @njit(**JIT)
@@ -171,24 +177,40 @@ def _axpy(out, y, c, x):
             out[n, i] = y[n, i] + c * x[n, i]
 
 
+@njit(**SMALL)
+def _stage(k1, S, j):
+    """Stage derivative j: ``k1`` (the known one) or ``S[j]``."""
+    return k1 if j == 0 else S[j]
+
+
 @njit(**JIT)
-def rk4(t, y, h, k1, p, st, w, m, scratch, S, y1):
-    """``core.integrator.step`` for one sample; ``S (4, N, 13)`` holds the stage and k2..k4."""
+def rk4(t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
+    """``core.integrator.step`` for one sample, on ``core.tableau.RK4``; ``S (s, N, 13)`` holds the
+    stage state (``S[0]``) and the stage derivatives after k1. ``q1`` is k1's aux (its ``(P, |P|)``); returns
+    (solver ok, the increments of the two quadratures)."""
     N = y.shape[0]
-    ys, k2, k3, k4 = S[0], S[1], S[2], S[3]
-    _axpy(ys, y, 0.5 * h, k1)
-    ok = forces.rhs(t + 0.5 * h, ys, k2, p, st, w, m, scratch)
-    _axpy(ys, y, 0.5 * h, k2)
-    ok &= forces.rhs(t + 0.5 * h, ys, k3, p, st, w, m, scratch)
-    _axpy(ys, y, h, k3)
-    ok &= forces.rhs(t + h, ys, k4, p, st, w, m, scratch)
+    ys = S[0]
+    ok = True
+    q0, qa = _B[0] * q1[st[A_POW]], _B[0] * q1[st[A_POW] + 1]
+    for i in range(1, _S):
+        first = True
+        for j in range(i):
+            if _A[i][j] != 0.0:
+                _axpy(ys, y if first else ys, _A[i][j] * h, _stage(k1, S, j))
+                first = False
+        ok &= forces.rhs(t + _C[i] * h, ys, S[i], p, st, w, m, scratch)
+        q0 += _B[i] * scratch[st[A_POW]]
+        qa += _B[i] * scratch[st[A_POW] + 1]
     for n in range(N):
-        for i in range(13):
-            y1[n, i] = y[n, i] + (h / 6.0) * (k1[n, i] + 2.0 * (k2[n, i] + k3[n, i]) + k4[n, i])
+        for c in range(13):
+            acc = _B[0] * k1[n, c]
+            for i in range(1, _S):
+                acc += _B[i] * S[i][n, c]
+            y1[n, c] = y[n, c] + h * acc
         q = math.sqrt(y1[n, 6] ** 2 + y1[n, 7] ** 2 + y1[n, 8] ** 2 + y1[n, 9] ** 2)
-        for i in range(6, 10):
-            y1[n, i] /= q
-    return ok
+        for c in range(6, 10):
+            y1[n, c] /= q
+    return ok, h * q0, h * qa
 
 
 @njit(**JIT)
@@ -317,7 +339,7 @@ def settle(t, y, k, p, st, w, m, a, ev, fired, release_times):
     for _ in range(4 * n + 1):
         due = False
         for e in range(n):
-            fired[e] = ev[e] <= 0.0 and not is_kink(st, e)
+            fired[e] = ev[e] < 0.0 and not is_kink(st, e)
             due |= fired[e]
         if not due:
             break
@@ -330,16 +352,18 @@ def settle(t, y, k, p, st, w, m, a, ev, fired, release_times):
 @njit(**JIT)
 def metrics(t, y, p, st, w, a, cl, tally):
     """Fold an accepted state into the running maxima and clearance minima ``tally`` (see ``one``)."""
-    f_max, m_max, drift, cl_min, cl_time = tally
+    f_max, m_max, drift, drift_rot, cl_min, cl_time = tally
     for j in range(st[N_JOINT]):
         f_max[j] = max(f_max[j], a[st[A_JF] + j])
         m_max[j] = max(m_max[j], a[st[A_JM] + j])
         drift[j] = max(drift[j], a[st[A_JD] + j])
+        drift_rot[j] = max(drift_rot[j], a[st[A_JDR] + j])
     L = st[N_JOINT]
     for u in range(st[N_BUSHING]):
         f_max[L + u] = max(f_max[L + u], a[st[A_BF] + u])
         m_max[L + u] = max(m_max[L + u], a[st[A_BM] + u])
         drift[L + u] = max(drift[L + u], a[st[A_BG] + u])
+        drift_rot[L + u] = max(drift_rot[L + u], a[st[A_BR] + u])
     if st[N_PAIR]:
         forces.kinematics(y, st, w)
         distance.evaluate(y, p, st, w, cl)
@@ -376,11 +400,12 @@ def _finite(a):
 
 
 @njit(**JIT)
-def locate(t0, y0, k0, ev0, h, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live):
+def locate(t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live):
     """Cut the step at the first root of the live columns (``core.simulate._locate``).
 
     ``T (4, N, 13)`` holds y1, k1 (the step's end, replaced by the state just past the root) and
-    the trial yt, kt. Returns (end time, solver ok).
+    the trial yt, kt; ``a0`` is the aux of the step's start, ``dq`` the quadratures' increments of
+    the full step. Returns (end time, solver ok, the increments of the step as cut).
     """
     y1, k1, yt, kt = T[0], T[1], T[2], T[3]
     lo, hi = 0.0, 1.0
@@ -393,23 +418,25 @@ def locate(t0, y0, k0, ev0, h, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live)
             break
         width = hi - lo
         theta = min(max(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width), hi - 1e-3 * width)
-        ok &= rk4(t0, y0, theta * h, k0, p, st, w, m, at, S, yt)
+        ok_t, dq0, dqa = rk4(t0, y0, theta * h, k0, a0, p, st, w, m, at, S, yt)
+        ok &= ok_t
         tt = t0 + theta * h
         ok &= end_eval(tt, yt, kt, p, st, w, m, at, evt)
         ft = _phi(evt, sign0, live)
-        if ft <= 0.0:
+        if ft < 0.0:
             if side == -1:
                 f_lo *= 0.5
             hi, f_hi, side, t1 = theta, ft, -1, tt
+            dq = (dq0, dqa)
             _copy2(y1, yt)
             _copy2(k1, kt)
             _copy(ev1, evt)
             _copy(a1, at)
-        elif ft > 0.0:
+        elif ft >= 0.0:
             if side == 1:
                 f_hi *= 0.5
             lo, f_lo, side = theta, ft, 1
-    return t1, ok
+    return t1, ok, dq
 
 
 @njit(**JIT)
@@ -440,8 +467,8 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
     ev, ev1, evt = E[0], E[1], E[2]
     y, k, S, T = Y[0], Y[1], Y[2:6], Y[6:10]
     y1, k1 = T[0], T[1]
-    rel = out.release[b]
-    tally = (out.f_max[b], out.m_max[b], out.drift[b], out.cl_min[b], out.cl_time[b])
+    rel, work = out.release[b], out.work[b]
+    tally = (out.f_max[b], out.m_max[b], out.drift[b], out.drift_rot[b], out.cl_min[b], out.cl_time[b])
     t_end, tol = const(p, st, C_T_END), const(p, st, C_TOL)
     dt, free_dt = const(p, st, C_DT), const(p, st, C_FREE_DT)
     _copy2(y, out.y[b])
@@ -458,30 +485,36 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
         nxt = next_scheduled(t, p, st, m, next_hist)
         h = min(dt if busy(t, p, st, m) else free_dt, nxt - t)
         t1 = nxt if abs(t + h - nxt) <= tol else t + h
-        ok &= rk4(t, y, h, k, p, st, w, m, at, S, y1)
+        ok_s, dq0, dqa = rk4(t, y, h, k, a, p, st, w, m, at, S, y1)
+        ok &= ok_s
+        dq = (dq0, dqa)
         ok &= end_eval(t1, y1, k1, p, st, w, m, a1, ev1)
         crossed = False
         for e in range(n):
-            s0 = 1.0
             if is_kink(st, e):
                 s0 = 1.0 if ev[e] > 0.0 else (-1.0 if ev[e] < 0.0 else 0.0)
+                live[e] = s0 * ev[e] > 0.0
+            else:
+                s0 = 1.0
+                live[e] = ev[e] >= 0.0
             sign0[e] = s0
-            live[e] = s0 * ev[e] > 0.0
-            crossed |= live[e] and s0 * ev1[e] <= 0.0
+            crossed |= live[e] and s0 * ev1[e] < 0.0
         if crossed:
-            t1, ok_root = locate(t, y, k, ev, h, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live)
+            t1, ok_root, dq = locate(t, y, k, a, ev, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live)
             ok &= ok_root
         if not (ok and _finite(y1) and _finite(k1)):
             ok = False
             break
         for e in range(n):
-            fired[e] = live[e] and sign0[e] * ev1[e] <= 0.0
+            fired[e] = live[e] and sign0[e] * ev1[e] < 0.0
         t = t1
         _copy2(y, y1)
         _copy2(k, k1)
         _copy(ev, ev1)
         _copy(a, a1)
         steps += 1
+        work[0] += dq[0]
+        work[1] += dq[1]
         metrics(t, y, p, st, w, a, cl, tally)
         changed = apply(t, fired, p, st, m, rel)
         changed |= scheduled_actions(t, p, st, m, rel)

@@ -114,7 +114,7 @@ def test_constant_coefficients_give_the_closed_form_force_and_moment():
     doc = one_body(free={"axes": {"mach": [2.0]}, "coefficients": {k: [v] for k, v in coefs.items()}},
                    velocity=(600.0, 0.0, 0.0))
     model, params, y = model_state(doc)
-    dy, _ = rhs(np.zeros(1), y, mode_of(model, params), model, params, want_aux=False)
+    dy, _, _ = rhs(np.zeros(1), y, mode_of(model, params), model, params, want_aux=False)
     q, S, L = 0.5 * 0.05 * 600.0**2, 1.5, 2.0
     F = q * S * np.array([-coefs["CA"], coefs["CY"], -coefs["CN"]])
     arm = np.array([1.5, 0.0, 0.0]) - np.array([1.2, 0.1, -0.05])

@@ -27,7 +27,7 @@ from tests.helpers import two_bodies
 
 FIELDS = ("y_end", "t_end", "clearance_min", "clearance_min_time", "joint_force_max", "joint_moment_max",
           "joint_release_time", "joint_drift_max", "separation_distance_end", "separation_velocity_end",
-          "relative_angle_end")
+          "relative_angle_end", "joint_rotation_drift_max", "energy_error_rel")
 
 
 def both(model, params, history=(), handed_back=()):
@@ -50,13 +50,18 @@ def both(model, params, history=(), handed_back=()):
     return fast, simulate(model, params, history, engine="numpy")
 
 
-def assert_same(fast, ref):
+def assert_same(fast, ref, noise: dict[str, float] | None = None):
+    """Same statuses, messages and step counts, and every field to 1e-9; a field named in
+    ``noise`` is rounding noise of the state (see the orbit example) and held to its bound only."""
     assert fast.status.tolist() == ref.status.tolist()
     assert fast.error == ref.error
     assert fast.warnings == ref.warnings
     np.testing.assert_array_equal(fast.steps, ref.steps)
     for name in FIELDS:
         a, b = getattr(fast, name), getattr(ref, name)
+        if noise and name in noise:
+            assert np.nanmax(a) < noise[name] and np.nanmax(b) < noise[name], name
+            continue
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True, err_msg=name)
 
 
@@ -77,7 +82,14 @@ def test_examples_with_their_dispersions(name):
                        "simulation": {**sc.simulation.model_dump(mode="json", exclude_none=True), "t_end": t_end}})
     drawn = {**Design.of(sc).inputs(np.arange(n)), **{k: np.full(n, v) for k, v in release.items()}}
     model, params = compile_scenario(sc, drawn, n)
-    assert_same(*both(model, params))
+    # In orbit the states are ECI positions of 1.1e7 m (one rounding unit 1.9e-9 m), so a weld's
+    # drift under Baumgarte is the rounding of the two engines' different operation orders: it
+    # cannot agree to 1e-9 m until positions are kept relative to the stack (issue 12, part 4).
+    # Bound: 200 s of 1 ms steps, a random walk of ulps, sqrt(2e5) * 1.9e-9 = 8.5e-7 m. The weld
+    # holds for the whole run, so the joint points' separation at t_end is that drift too.
+    noise = ({"joint_drift_max": 8.5e-7, "separation_distance_end": 8.5e-7} if name == "composite_orbit"
+             else None)
+    assert_same(*both(model, params), noise)
 
 
 def two(joints, forces, **kw):
@@ -270,6 +282,11 @@ def test_cache_folder_changes_when_any_kernel_source_changes(tmp_path):
     (tmp_path / "forces.py").write_text("x = 3\n")
     assert cache_dir(tmp_path) != first                     # a sibling changed: another folder
     assert tmp_path not in cache_dir(tmp_path).parents      # never beside the sources
+    baked = tmp_path / "tableau.txt"
+    baked.write_text("c = (0.0, 0.5)\n")
+    before = cache_dir(tmp_path, (baked,))
+    baked.write_text("c = (0.0, 1.0)\n")
+    assert cache_dir(tmp_path, (baked,)) != before          # a compiled-in constant changed
 
 
 @pytest.mark.parametrize("variable", ["NUMBA_CACHE_DIR", "XDG_CACHE_HOME"])

@@ -14,6 +14,12 @@ from tests.helpers import energy, history_states, momenta, run, two_bodies
 WELD = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld"}
 
 
+@pytest.fixture(params=("numpy", "numba"))
+def engine(request):
+    """Each test that reads no history runs on both engines (a history sample is always numpy's)."""
+    return request.param
+
+
 def thruster(name, point, direction, force, on="b", start=0.0):
     return {"name": name, "type": "thruster", "body": on, "point": point, "direction": direction,
             "thrust": {"time": [0.0, 10.0], "force": [force, force]}, "start": {"at": start}}
@@ -42,7 +48,7 @@ def test_welded_pair_under_offset_thrust_matches_composite_rigid_body():
     assert jm[0, 0] == pytest.approx(np.linalg.norm(tau_b), rel=1e-9)
 
 
-def test_spring_separation_velocity_from_energy_and_momentum():
+def test_spring_separation_velocity_from_energy_and_momentum(engine):
     """One spring on the line of the CGs: v_rel = sqrt(2 E / mu), E = P s - k s^2 / 2, and the
     total momentum is unchanged. The force drops from 1000 N to 0 at the stroke end (an event)."""
     P, k, s = 2000.0, 5000.0, 0.2
@@ -50,7 +56,7 @@ def test_spring_separation_velocity_from_energy_and_momentum():
               "direction": [1.0, 0.0, 0.0], "preload": P, "stiffness": k, "stroke": s}
     doc = two_bodies([], [spring], t_end=1.0, stack={"velocity": [100.0, 0.0, 0.0]})
     doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
-    res, model, params = run(doc)
+    res, model, params = run(doc, history=(), engine=engine)
     m = params["body_mass"][0]
     mu = m[0] * m[1] / m.sum()
     E = P * s - 0.5 * k * s * s
@@ -84,7 +90,7 @@ def test_momenta_conserved_through_release_and_kickoff():
     assert np.ptp(e[late]) < 1e-9 * e[late].max()
 
 
-def test_hinge_matches_closed_form_pendulum():
+def test_hinge_matches_closed_form_pendulum(engine):
     """B hinged about z at the origin to a (practically) immovable A, pushed by a body-fixed
     side force: theta = tau t^2 / (2 I_J), I_J = I_zz + m r^2."""
     doc = two_bodies([{"name": "j", "bodies": ["a", "b"], "location": [0, 0, 0], "type": "hinge",
@@ -92,7 +98,7 @@ def test_hinge_matches_closed_form_pendulum():
                      [thruster("t", [2.0, 0.0, 0.0], [0.0, 1.0, 0.0], 100.0)], t_end=0.8)
     doc["bodies"][0].update(mass=1e12, inertia=[1e14, 1e14, 1e14, 0, 0, 0])
     doc["bodies"][1]["cg"] = [1.0, 0.0, 0.0]
-    res, _, _ = run(doc)
+    res, _, _ = run(doc, history=(), engine=engine)
     I_J = 350.0 + 400.0 * 1.0
     tau = 2.0 * 100.0
     theta = tau * 0.8 ** 2 / (2 * I_J)
@@ -114,13 +120,13 @@ FREEDOM_CASES = {
 
 
 @pytest.mark.parametrize("jtype", sorted(FREEDOM_CASES))
-def test_each_joint_type_frees_exactly_its_axes(jtype):
+def test_each_joint_type_frees_exactly_its_axes(jtype, engine):
     """A load on B along and about every axis moves the joint only along its free axes."""
     extra, free_t, free_r = FREEDOM_CASES[jtype]
     joint = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": jtype, **extra}
     loads = [thruster("tx", [1.2, 0.6, 0.4], [1, 0, 0], 300.0), thruster("ty", [1.5, 0.1, 0.5], [0, 1, 0], 250.0),
              thruster("tz", [1.1, 0.7, -0.05], [0, 0, 1], 200.0)]
-    res, model, params = run(two_bodies([joint], loads, t_end=0.2))
+    res, model, params = run(two_bodies([joint], loads, t_end=0.2), history=(), engine=engine)
     y = res.y_end[0]
     R_A = quat.to_matrix(y[0, 6:10])
     q_rel = quat.multiply(quat.conjugate(y[0, 6:10]), y[1, 6:10])
@@ -136,12 +142,12 @@ def test_each_joint_type_frees_exactly_its_axes(jtype):
          else np.testing.assert_array_less(abs(rot[k]), 1e-9))
 
 
-def test_universal_joint_keeps_its_cross_axes_perpendicular():
+def test_universal_joint_keeps_its_cross_axes_perpendicular(engine):
     """Universal: free about x (in A) and y (in B); x_A . y_B stays 0 while both angles grow."""
     joint = {"name": "j", "bodies": ["a", "b"], "location": [0, 0, 0], "type": "universal",
              "axis": [1, 0, 0], "axis2": [0, 1, 0]}
     loads = [thruster("ty", [1.5, 0.1, 0.5], [0, 1, 0], 250.0), thruster("tz", [1.1, 0.7, -0.05], [0, 0, 1], 200.0)]
-    res, _, params = run(two_bodies([joint], loads, t_end=0.3))
+    res, _, params = run(two_bodies([joint], loads, t_end=0.3), history=(), engine=engine)
     y = res.y_end[0]
     R_A, R_B = quat.to_matrix(y[0, 6:10]), quat.to_matrix(y[1, 6:10])
     assert abs(R_A[:, 0] @ R_B[:, 1]) < 1e-9
@@ -150,7 +156,7 @@ def test_universal_joint_keeps_its_cross_axes_perpendicular():
     assert abs(np.arctan2(rel[0, 2], rel[0, 0])) > 1e-3       # about y
 
 
-def test_force_limit_release_is_located_in_the_step():
+def test_force_limit_release_is_located_in_the_step(engine):
     """A thrust ramp F = 1e4 t through both CGs loads the weld with m_A F / M; it breaks at
     1000 N, so t* = 1000 M / (m_A 1e4) = 0.14 s, found to 1e-10 s (not rounded to a 1 ms step)."""
     weld = dict(WELD, release={"force_limit": 1000.0})
@@ -158,12 +164,12 @@ def test_force_limit_release_is_located_in_the_step():
           "thrust": {"time": [0.0, 1.0], "force": [0.0, 1.0e4]}}
     doc = two_bodies([weld], [th], t_end=0.3)
     doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
-    res, _, _ = run(doc)
+    res, _, _ = run(doc, history=(), engine=engine)
     assert res.joint_release_time[0, 0] == pytest.approx(0.14, abs=1e-10)
     assert res.joint_force_max[0, 0] == pytest.approx(1000.0, rel=1e-8)
 
 
-def test_travel_limit_releases_slider_and_starts_thruster_after_release():
+def test_travel_limit_releases_slider_and_starts_thruster_after_release(engine):
     """A slider pushed by a constant 400 N: travel = F t^2 / (2 mu); released at 0.05 m, a
     thruster waiting for the release starts 10 ms later."""
     joint = {"name": "j", "bodies": ["a", "b"], "location": [0, 0, 0], "type": "slider", "axis": [1, 0, 0],
@@ -175,7 +181,7 @@ def test_travel_limit_releases_slider_and_starts_thruster_after_release():
              "start": {"after_release_of": "j", "delay": 0.01}}
     doc = two_bodies([joint], [push, after], t_end=0.6)
     doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
-    res, _, params = run(doc)
+    res, _, params = run(doc, history=(), engine=engine)
     m = params["body_mass"][0]
     mu = m[0] * m[1] / m.sum()
     t_star = np.sqrt(2 * 0.05 * mu / 400.0)
@@ -185,7 +191,7 @@ def test_travel_limit_releases_slider_and_starts_thruster_after_release():
     assert (m * v).sum() == pytest.approx(50.0 * (0.6 - t_star - 0.01), rel=1e-9)
 
 
-def test_batch_equals_loop_of_single_runs():
+def test_batch_equals_loop_of_single_runs(engine):
     """Dispersed masses, preloads and release times: one batch of 5 equals 5 single runs."""
     doc = validate_doc = two_bodies([dict(WELD, release={"at": 0.02})],
                                     [{"name": "s", "type": "spring", "bodies": ["a", "b"], "attach": [0, 0.5, 0],
@@ -194,29 +200,29 @@ def test_batch_equals_loop_of_single_runs():
     rng = np.random.default_rng(3)
     over = {"bodies.b.mass": 400.0 + rng.normal(0, 20, 5), "forces.s.preload": 800.0 + rng.normal(0, 50, 5),
             "joints.j.release.at": 0.02 + rng.uniform(-0.004, 0.004, 5)}
-    batch, _, _ = run(validate_doc, over, batch=5, history=())
+    batch, _, _ = run(validate_doc, over, batch=5, history=(), engine=engine)
     for i in range(5):
-        one, _, _ = run(doc, {k: v[i:i + 1] for k, v in over.items()}, batch=1, history=())
+        one, _, _ = run(doc, {k: v[i:i + 1] for k, v in over.items()}, batch=1, history=(), engine=engine)
         np.testing.assert_allclose(batch.y_end[i], one.y_end[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(batch.joint_release_time[i], one.joint_release_time[0], rtol=1e-12)
         np.testing.assert_allclose(batch.separation_velocity_end[i], one.separation_velocity_end[0], rtol=1e-12)
 
 
-def test_bad_sample_fails_alone():
+def test_bad_sample_fails_alone(engine):
     """A sample with a non-finite input is frozen and marked failed; the others finish."""
     doc = two_bodies([dict(WELD, release={"at": 0.01})], [], t_end=0.05)
-    res, _, _ = run(doc, {"bodies.b.mass": np.array([400.0, np.nan, 410.0])}, batch=3, history=())
+    res, _, _ = run(doc, {"bodies.b.mass": np.array([400.0, np.nan, 410.0])}, batch=3, history=(), engine=engine)
     assert res.status.tolist() == [0, 1, 0]
     assert "non-finite" in res.error[1]
     assert np.all(res.t_end[[0, 2]] == pytest.approx(0.05))
 
 
-def test_redundant_welds_share_the_load_and_warn():
+def test_redundant_welds_share_the_load_and_warn(engine):
     """Two identical welds in parallel: the same motion as one weld, each carrying half."""
     w2 = dict(WELD, name="j2")
     th = [thruster("t", [1.5, 0.3, 0.2], [0.3, 1.0, 0.2], 500.0)]
-    one, _, _ = run(two_bodies([WELD], th, t_end=0.1))
-    two, _, _ = run(two_bodies([WELD, w2], th, t_end=0.1))
+    one, _, _ = run(two_bodies([WELD], th, t_end=0.1), history=(), engine=engine)
+    two, _, _ = run(two_bodies([WELD, w2], th, t_end=0.1), history=(), engine=engine)
     np.testing.assert_allclose(two.y_end, one.y_end, rtol=0, atol=1e-9)
     np.testing.assert_allclose(two.joint_force_max[0], [one.joint_force_max[0, 0] / 2] * 2, rtol=1e-6)
     assert two.warnings[0] and "redundant" in two.warnings[0][0]
@@ -238,14 +244,14 @@ def on_axis(forces, t_end):
     return doc
 
 
-def test_bushing_under_a_step_load_is_an_oscillator():
+def test_bushing_under_a_step_load_is_an_oscillator(engine):
     """A step force F on b: the deflection is x = A (1 - cos w t) with w^2 = k / mu and
     A = F mu / (m_b k), so over half a period the largest deflection is 2A and the largest
     bushing force 2 F mu / m_b. Sampled at the 1 ms steps, a peak is missed by at most
     (w dt)^2 / 8 relative (4e-5 here); momentum grows as F t."""
     m_a, m_b, F, k = 1000.0, 400.0, 200.0, 1.0e5
     mu = m_a * m_b / (m_a + m_b)
-    res, _, _ = run(on_axis([bushing()], t_end=0.3), history=())
+    res, _, _ = run(on_axis([bushing()], t_end=0.3), history=(), engine=engine)
     A = F * mu / (m_b * k)
     assert res.joint_names == ("bu",)
     assert res.joint_drift_max[0, 0] == pytest.approx(2 * A, rel=1e-4)
@@ -254,7 +260,7 @@ def test_bushing_under_a_step_load_is_an_oscillator():
     assert (np.array([m_a, m_b]) * res.y_end[0, :, 3]).sum() == pytest.approx(F * 0.3, rel=1e-9)
 
 
-def test_released_bushing_stops_counting_whatever_the_batch():
+def test_released_bushing_stops_counting_whatever_the_batch(engine):
     """Released at 0.05 s and at 0.25 s in one batch: each sample's deflection maximum is its
     own, A (1 - cos w t_r) for the early release (the deflection still grows when it lets go),
     not the separation that follows while the other sample is still held."""
@@ -263,11 +269,11 @@ def test_released_bushing_stops_counting_whatever_the_batch():
     w, A = np.sqrt(k / mu), F * mu / (m_b * k)
     doc = on_axis([bushing({"at": 0.05})], t_end=0.3)
     over = {"forces.bu.release.at": np.array([0.05, 0.25])}
-    batch, _, _ = run(doc, over, batch=2, history=())
+    batch, _, _ = run(doc, over, batch=2, history=(), engine=engine)
     assert batch.joint_release_time[:, 0].tolist() == [0.05, 0.25]
     assert batch.joint_drift_max[0, 0] == pytest.approx(A * (1 - np.cos(w * 0.05)), rel=1e-7)
     assert batch.joint_drift_max[1, 0] == pytest.approx(2 * A, rel=1e-4)
     for i in range(2):
-        one, _, _ = run(doc, {"forces.bu.release.at": over["forces.bu.release.at"][i:i + 1]}, history=())
+        one, _, _ = run(doc, {"forces.bu.release.at": over["forces.bu.release.at"][i:i + 1]}, history=(), engine=engine)
         np.testing.assert_allclose(batch.joint_drift_max[i], one.joint_drift_max[0], rtol=1e-12)
         np.testing.assert_allclose(batch.y_end[i], one.y_end[0], rtol=1e-12, atol=1e-12)

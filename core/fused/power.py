@@ -1,0 +1,34 @@
+"""The kernel's work-balance terms of one sample (``core.power``, term by term)."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from core.fused.layout import A_POW, P_INERTIA, P_MASS, P_V0
+from core.fused.vec import SMALL, dot, mul, sub
+
+
+@njit(**SMALL)
+def add_power(st, aux, power):
+    """One load's power into the evaluation's ``(P, |P|)`` (``core.power.Ledger.add``)."""
+    aux[st[A_POW]] += power
+    aux[st[A_POW] + 1] += abs(power)
+
+
+@njit(**SMALL)
+def velocity(y, p, st, n):
+    """Body n's CG velocity in the balance's frame, moving at the stack's initial velocity."""
+    return (y[n, 3] - p[st[P_V0]], y[n, 4] - p[st[P_V0] + 1], y[n, 5] - p[st[P_V0] + 2])
+
+
+@njit(**SMALL)
+def point_velocity(p, st, v):
+    """A point's inertial velocity ``v`` in the balance's frame."""
+    return sub(v, (p[st[P_V0]], p[st[P_V0] + 1], p[st[P_V0] + 2]))
+
+
+@njit(**SMALL)
+def rate_power(y, p, st, n, acc, dw_B):
+    """Rate of body n's kinetic energy under ``acc`` (inertial) and ``dw_B`` (``core.power.rate_power``)."""
+    w_B = (y[n, 10], y[n, 11], y[n, 12])
+    return p[st[P_MASS] + n] * dot(acc, velocity(y, p, st, n)) + dot(dw_B, mul(p, st[P_INERTIA] + 9 * n, w_B))
