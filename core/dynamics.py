@@ -118,7 +118,10 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     du[..., :3] = F / mass[..., None]
     du[..., 3:] = np.einsum("bnij,bnj->bni", inv_I_W, T + gyro)
 
-    free = du.copy()
+    engaged = model.n_joint > 0 and bool(mode.joint_engaged.any())
+    if engaged:     # the accelerations' power before the solve adds the constraint loads'
+        inertia = params["body_inertia"]
+        before = rate_power(v_rel, kin.w_B, du[..., :3], np.einsum("bnji,bnj->bni", R, du[..., 3:]), mass, inertia)
     aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, want_aux)
 
     dy = np.empty_like(y)
@@ -126,11 +129,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     dy[..., VEL] = du[..., :3]
     dy[..., QUAT] = quat.derivative(kin.q_WB, kin.w_B)
     dy[..., RATE] = np.einsum("bnji,bnj->bni", R, du[..., 3:])
-    if aux_joint[0].shape[1] and mode.joint_engaged.any():
-        # the constraint loads' power: that of the accelerations the solve added, body by body
-        inertia = params["body_inertia"]
-        before = rate_power(v_rel, kin.w_B, free[..., :3], np.einsum("bnji,bnj->bni", R, free[..., 3:]),
-                            mass, inertia)
+    if engaged:     # the constraint loads' power: that of the accelerations the solve added, body by body
         ledger.add(rate_power(v_rel, kin.w_B, dy[..., VEL], dy[..., RATE], mass, inertia) - before)
     if not want_aux:
         return dy, ledger.rates, None

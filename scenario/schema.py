@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
 NAME = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -51,6 +51,9 @@ def _nonzero(v: list[float] | None) -> list[float] | None:
     if v is not None and float(np.linalg.norm(v)) == 0.0:
         raise ValueError("must have a non-zero length")
     return v
+
+
+Axis = Annotated[Vec3, AfterValidator(_nonzero)]     # a direction: three numbers, not all zero
 
 
 # -- stack and environment -----------------------------------------------------------------
@@ -137,13 +140,9 @@ class Ring(Strict):
     name: Name
     type: Literal["ring"]
     center: Vec3
-    axis: Vec3
+    axis: Axis
     radius: Positive
     count: Annotated[Count, Field(ge=1, le=4096)]
-    @field_validator("axis")
-    @classmethod
-    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
-        return _nonzero(v)
 
 
 class Sphere(Strict):
@@ -311,15 +310,11 @@ class Joint(Strict):
     bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
     location: Vec3
     type: Literal["weld", "ball", "hinge", "slider", "cylindrical", "universal", "custom"]
-    axis: Vec3 | None = None
-    axis2: Vec3 | None = None
+    axis: Axis | None = None
+    axis2: Axis | None = None
     free: Free | None = None
     release: Release | None = None
 
-    @field_validator("axis", "axis2")
-    @classmethod
-    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
-        return _nonzero(v)
 
     @model_validator(mode="after")
     def _consistent(self) -> Joint:
@@ -392,16 +387,12 @@ class Spring(Strict):
     type: Literal["spring"]
     bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
     attach: Vec3
-    direction: Vec3
+    direction: Axis
     preload: NonNegative
     stiffness: NonNegative
     stroke: Positive
     damping: NonNegative = 0.0
     enabled: bool = True
-    @field_validator("direction")
-    @classmethod
-    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
-        return _nonzero(v)
 
 
 class Pusher(Strict):
@@ -409,15 +400,11 @@ class Pusher(Strict):
     type: Literal["pusher"]
     bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
     attach: Vec3
-    direction: Vec3
+    direction: Axis
     force_vs_extension: ForceVsExtension | None = None
     force_vs_time: ForceVsTime | None = None
     stroke: Positive
     enabled: bool = True
-    @field_validator("direction")
-    @classmethod
-    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
-        return _nonzero(v)
 
     @model_validator(mode="after")
     def _one_table(self) -> Pusher:
@@ -460,14 +447,10 @@ class Thruster(Strict):
     type: Literal["thruster"]
     body: Name
     point: Vec3
-    direction: Vec3
+    direction: Axis
     thrust: Thrust
     start: StartAt | StartAfter = StartAt(at=0.0)
     enabled: bool = True
-    @field_validator("direction")
-    @classmethod
-    def nonzero_axes(cls, v: list[float] | None) -> list[float] | None:
-        return _nonzero(v)
 
 
 Force = Annotated[Spring | Pusher | Bushing | Thruster, Field(discriminator="type")]

@@ -16,15 +16,15 @@ def add_power(st, aux, power):
 
 
 @njit(**SMALL)
-def velocity(y, p, st, n):
-    """Body n's CG velocity in the balance's frame, moving at the stack's initial velocity."""
-    return (y[n, 3] - p[st[P_V0]], y[n, 4] - p[st[P_V0] + 1], y[n, 5] - p[st[P_V0] + 2])
+def point_velocity(p, st, v):
+    """A point's inertial velocity ``v`` in the balance's frame, moving at the stack's initial velocity."""
+    return sub(v, (p[st[P_V0]], p[st[P_V0] + 1], p[st[P_V0] + 2]))
 
 
 @njit(**SMALL)
-def point_velocity(p, st, v):
-    """A point's inertial velocity ``v`` in the balance's frame."""
-    return sub(v, (p[st[P_V0]], p[st[P_V0] + 1], p[st[P_V0] + 2]))
+def velocity(y, p, st, n):
+    """Body n's CG velocity in the balance's frame."""
+    return point_velocity(p, st, (y[n, 3], y[n, 4], y[n, 5]))
 
 
 @njit(**SMALL)

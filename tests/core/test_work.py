@@ -84,13 +84,14 @@ def test_springs_give_their_closed_form_work_at_every_history_interval(engine, h
     assert abs(res.energy_error_rel[0]) < 1e-9
 
 
-springs_st = st.lists(st.fixed_dictionaries({
+spring_st = st.fixed_dictionaries({
     "preload": st.floats(300.0, 3000.0),
     "stiffness": st.floats(0.0, 8.0e4),
     "stroke": st.floats(0.01, 0.08),
     "attach": st.tuples(st.floats(-0.2, 0.2), st.floats(-0.8, 0.8), st.floats(-0.8, 0.8)).map(list),
     "direction": st.tuples(st.just(1.0), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1)).map(list),
-}), min_size=1, max_size=4)
+})
+springs_st = st.lists(spring_st, min_size=1, max_size=4)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -109,7 +110,7 @@ def test_kickoff_energy_is_the_springs_work(springs, release, dt, history_every,
         assert abs(res.energy_error_rel[0]) < 1e-6, engine
 
 
-def mixed(draw_spring: dict | None, pusher: str | None, bushing: bool, thruster: str | None, aero: bool,
+def mixed(spring: dict | None, pusher: str | None, bushing: bool, thruster: str | None, aero: bool,
           gravity: bool, dt: float, history_every: int, release: float) -> dict:
     """The LEA example's two bodies with a chosen set of elements (its weld, aero tables, pusher)."""
     doc = load_document(examples.path("lea_hypersonic.yaml"))
@@ -125,11 +126,10 @@ def mixed(draw_spring: dict | None, pusher: str | None, bushing: bool, thruster:
     if pusher == "extension":
         forces.append(doc["forces"][0])
     elif pusher == "time":
-        forces.append({**doc["forces"][0], "force_vs_extension": None,
-                       "force_vs_time": {"time": [0.0, 0.03, 0.08], "force": [5.0e4, 4.0e4, 0.0]}})
-        forces[-1].pop("force_vs_extension")
-    if draw_spring is not None:
-        forces.append({"name": "kick", "type": "spring", "bodies": ["interstage", "vehicle"], **draw_spring})
+        by_time = {k: v for k, v in doc["forces"][0].items() if k != "force_vs_extension"}
+        forces.append({**by_time, "force_vs_time": {"time": [0.0, 0.03, 0.08], "force": [5.0e4, 4.0e4, 0.0]}})
+    if spring is not None:
+        forces.append({"name": "kick", "type": "spring", "bodies": ["interstage", "vehicle"], **spring})
     if bushing:
         forces.append({"name": "ring", "type": "bushing", "bodies": ["interstage", "vehicle"], "location": [0.0, 0.1, 0.0],
                        "stiffness": [2e6, 2e6, 2e6, 2e5, 2e5, 2e5], "damping": [2e3, 2e3, 2e3, 2e2, 2e2, 2e2],
@@ -144,7 +144,7 @@ def mixed(draw_spring: dict | None, pusher: str | None, bushing: bool, thruster:
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(spring=st.none() | springs_st.map(lambda s: s[0]), pusher=st.sampled_from([None, "extension", "time"]),
+@given(spring=st.none() | spring_st, pusher=st.sampled_from([None, "extension", "time"]),
        bushing=st.booleans(), thruster=st.sampled_from([None, "at", "after"]), aero=st.booleans(),
        gravity=st.booleans(), dt=st.sampled_from([2.5e-4, 5e-4, 1e-3]), history_every=st.sampled_from([1, 3, 10, 20]),
        release=st.sampled_from([0.0, 0.02, 0.05]))
