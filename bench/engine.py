@@ -36,7 +36,7 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
     N = model.n_body
     y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
                       params["stack_quaternion"], params["stack_rate"])[0]
-    lay = events.layout(model, params["pusher_kinks"].shape[-1])
+    lay = events.layout(model, params)
     mode = Mode(np.ones((1, model.n_joint), bool), params["spring_enabled"].copy(), params["pusher_enabled"].copy(),
                 params["bushing_enabled"].copy(), np.full((1, 0), np.inf), np.zeros((1, 0), bool))
     t = 0.0

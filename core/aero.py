@@ -17,6 +17,7 @@ import numpy as np
 from core import atmosphere
 from core import quaternion as quat
 from core.bodies import Kinematics
+from core.loads import Loads
 from core.tables import grid_interp
 
 COEFFICIENTS = ("CA", "CY", "CN", "Cl", "Cm", "Cn")
@@ -91,7 +92,7 @@ def coefficients(kin: Kinematics, model: AeroModel, params, fs: FlightState) -> 
     return C
 
 
-def loads(kin: Kinematics, model: AeroModel, params) -> tuple[np.ndarray, np.ndarray]:
+def body_loads(kin: Kinematics, model: AeroModel, params) -> tuple[np.ndarray, np.ndarray]:
     """Inertial force at the CG and torque about the CG of every body, ``(B, N, 3)`` each."""
     B, N = kin.r_W.shape[:2]
     fs = flight_state(kin, model, params)
@@ -107,3 +108,17 @@ def loads(kin: Kinematics, model: AeroModel, params) -> tuple[np.ndarray, np.nda
     F[:, n] = np.einsum("baij,baj->bai", R, f_B)
     T[:, n] = np.einsum("baij,baj->bai", R, m_B + np.cross(arm_B, f_B))
     return F, T
+
+
+def loads(kin: Kinematics, t: np.ndarray, model, params, mode) -> Loads:
+    """The element contract (``core.loads.Loads``): ``body_loads`` of ``model.aero``, and each
+    body's power ``F . v + T . w`` ``(B, N)`` in the balance's frame; nothing without aero."""
+    if model.aero is None:
+        return Loads(None, None, None, {})
+    F, T = body_loads(kin, model.aero, params)
+    v_rel = kin.v_W - params["stack_velocity"][:, None]
+    return Loads(F, T, np.sum(F * v_rel, axis=-1) + np.sum(T * kin.w_W, axis=-1), {})
+
+
+# the kernel's form, ``fused_loads``, is in core.fused.aero (it reads this module's table axes)
+from core.fused.aero import fused_loads  # noqa: E402, F401

@@ -6,13 +6,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from core import aero, bushings, cfe, gravity, springs, thrusters
+from core import aero, bushings, cfe, gravity, pushers, springs, thrusters
 from core import quaternion as quat
 from core.bodies import POS, QUAT, RATE, VEL, Kinematics, kinematics, points
 from core.joints import rows as joint_rows
 from core.joints import static_row_mask
 from core.model import Model
-from core.power import Ledger, body_power, rate_power
+from core.power import Ledger, rate_power
+
+# the force elements, each a module with ``loads`` and the kernel's ``fused_loads`` (README, "The
+# element contract"); core.fused.forces.applied calls the kernel's in the same order
+ELEMENTS = (gravity, springs, pushers, bushings, thrusters, aero)
 
 
 class Mode(NamedTuple):
@@ -60,54 +64,18 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     kin = kinematics(y)
     B, N = y.shape[:2]
     mass = params["body_mass"]
-    F = mass[..., None] * gravity.acceleration(model.gravity, kin.r_W, params)
-    T = np.zeros_like(F)
+    F = np.zeros((B, N, 3))
+    T = np.zeros((B, N, 3))
     ledger = Ledger(B)
-    v_rel = kin.v_W - params["stack_velocity"][:, None]      # the balance's frame (core.power)
-    ledger.add(body_power(v_rel, kin.w_W, F, T))
 
-    sp_ax = springs.axial(kin, model.spring_body_a, model.spring_body_b,
-                          params["spring_attach"], params["spring_direction"], params["body_cg"])
-    sp_law = springs.spring_force(sp_ax, params)
-    sp_on = mode.spring_contact & params["spring_enabled"]
-    if sp_on.any():
-        force = np.where(sp_on, np.maximum(sp_law, 0.0), 0.0)
-        f, tq = springs.loads(kin, model.spring_body_a, model.spring_body_b, sp_ax, force)
-        F += f
-        T += tq
-        ledger.add(force * sp_ax.sdot)
-
-    pu_ax = springs.axial(kin, model.pusher_body_a, model.pusher_body_b,
-                          params["pusher_attach"], params["pusher_direction"], params["body_cg"])
-    pu_on = mode.pusher_contact & params["pusher_enabled"]
-    if pu_on.any():
-        force = np.where(pu_on, np.maximum(springs.pusher_force(pu_ax, t, params, model.pusher_by_time), 0.0), 0.0)
-        f, tq = springs.loads(kin, model.pusher_body_a, model.pusher_body_b, pu_ax, force)
-        F += f
-        T += tq
-        ledger.add(force * pu_ax.sdot)
-
-    U = len(model.bushing_names)
-    bu_f = bu_m = bu_g = bu_r = np.zeros((B, U))
-    if U and mode.bushing_engaged.any():
-        bl = bushings.loads(kin, model, params, mode.bushing_engaged)
-        F += bl.force
-        T += bl.torque
-        ledger.add(bl.power)
-        bu_f, bu_m, bu_g, bu_r = bl.f_mag, bl.m_mag, bl.gap, bl.turn
-
-    if len(model.thruster_names) and mode.thruster_on.any():
-        f, tq, pw = thrusters.loads(kin, t, model, params, mode.thruster_start, mode.thruster_on,
-                                    params["stack_velocity"])
-        F += f
-        T += tq
-        ledger.add(pw)
-
-    if model.aero is not None:
-        f, tq = aero.loads(kin, model.aero, params)
-        F += f
-        T += tq
-        ledger.add(body_power(v_rel, kin.w_W, f, tq))
+    elements = {}
+    for element in ELEMENTS:
+        out = element.loads(kin, t, model, params, mode)
+        elements.update(out.aux)
+        if out.force is not None:
+            F += out.force
+            T += out.torque
+            ledger.add(out.power)
 
     # Newton-Euler, inertial frame; the gyroscopic torque w x I w is formed in body axes
     R = kin.R_WB
@@ -121,6 +89,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     engaged = model.n_joint > 0 and bool(mode.joint_engaged.any())
     if engaged:     # the accelerations' power before the solve adds the constraint loads'
         inertia = params["body_inertia"]
+        v_rel = kin.v_W - params["stack_velocity"][:, None]      # the balance's frame (core.power)
         before = rate_power(v_rel, kin.w_B, du[..., :3], np.einsum("bnji,bnj->bni", R, du[..., 3:]), mass, inertia)
     aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, want_aux)
 
@@ -134,7 +103,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     if not want_aux:
         return dy, ledger.rates, None
     # aux_joint holds Aux's leading joint fields, in order
-    aux = Aux(*aux_joint, sp_ax.s, sp_law, pu_ax.s, bu_f, bu_m, bu_g, bu_r, redundant, ledger.rates)  # type: ignore[call-arg]
+    aux = Aux(*aux_joint, **elements, redundant=redundant, power=ledger.rates)  # type: ignore[call-arg, misc]
     return dy, ledger.rates, aux
 
 

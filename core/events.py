@@ -16,8 +16,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from core import bushings, pushers, springs
 from core.dynamics import Aux, Mode
-from core.model import Model
+from core.fused import header
+from core.fused import layout as fused_layout
+from core.limits import limit
+from core.model import Model, Params
 
 INF = np.inf
 # root location of state events: at most this many regula-falsi iterations, to a bracket of
@@ -27,63 +31,33 @@ ROOT_ATOL, ROOT_RTOL = 1e-13, 1e-12
 
 
 class Layout(NamedTuple):
-    spring: slice
-    pusher: slice
-    pusher_kink: slice        # P * K columns, by-extension pushers
-    joint_force: slice
-    joint_moment: slice
-    joint_travel: slice
-    joint_angle: slice
-    bushing_force: slice
-    bushing_moment: slice
+    """The event columns of a model: each declared group's columns (``core.fused.header.events``,
+    the kernel's layout) and which columns are kinks."""
+
+    groups: dict[str, slice]
     n: int
     kink: np.ndarray          # (E,) bool
 
 
-def layout(model: Model, n_kink: int) -> Layout:
-    """Column layout for a model whose pusher tables have ``n_kink`` breakpoints."""
-    sizes = [len(model.spring_names), len(model.pusher_names), len(model.pusher_names) * n_kink]
-    sizes += [model.n_joint] * 4 + [len(model.bushing_names)] * 2
-    edges = np.concatenate(([0], np.cumsum(sizes)))
-    sl = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
-    kink = np.zeros(int(edges[-1]), bool)
-    kink[sl[2]] = True
-    return Layout(*sl, int(edges[-1]), kink)  # type: ignore[call-arg, arg-type]  # one slice per group
-
-
-def _agree(active: np.ndarray, margin: np.ndarray) -> np.ndarray:
-    """Mode column: the margin while active, minus it while inactive."""
-    return np.where(active, margin, -margin)
-
-
-def _limit(value: np.ndarray, limit: np.ndarray, engaged: np.ndarray) -> np.ndarray:
-    finite = np.isfinite(limit)
-    return np.where(engaged & finite, (limit - np.abs(value)) / np.where(finite, limit, 1.0), INF)
+def layout(model: Model, params: Params) -> Layout:
+    """Column layout of ``model`` with the table lengths of ``params``."""
+    groups, kink = header.event_groups(fused_layout.dims(model, params))
+    return Layout(groups, len(kink), kink)
 
 
 def values(aux: Aux, mode: Mode, params: dict, model: Model, lay: Layout) -> np.ndarray:
-    """Event functions ``(B, E)`` of one state (its ``aux``) under its ``mode``."""
-    B = aux.redundant.shape[0]
-    out = np.empty((B, lay.n))
-    stroke = params["spring_stroke"]
-    scale = np.maximum(np.maximum(params["spring_preload"], params["spring_stiffness"] * stroke), 1e-9)
-    margin = np.minimum((stroke - aux.spring_s) / stroke, aux.spring_law / scale)
-    out[:, lay.spring] = np.where(params["spring_enabled"], _agree(mode.spring_contact, margin), INF)
-    pstroke = params["pusher_stroke"]
-    pm = (pstroke - aux.pusher_s) / pstroke
-    out[:, lay.pusher] = np.where(params["pusher_enabled"], _agree(mode.pusher_contact, pm), INF)
-    if lay.pusher_kink.stop > lay.pusher_kink.start:
-        x = params["pusher_kinks"]                       # (B, P, K), inf where not a kink
-        kink = np.where(np.isfinite(x), (aux.pusher_s[..., None] - x) / pstroke[..., None], INF)
-        out[:, lay.pusher_kink] = kink.reshape(B, -1)
+    """Event functions ``(B, E)`` of one state (its ``aux``) under its ``mode``: every element's
+    groups (``events`` of its module) at their columns."""
+    out = np.empty((aux.redundant.shape[0], lay.n))
+    for element in (springs, pushers, bushings):
+        for key, cols in element.events(aux, mode, params, model).items():
+            out[:, lay.groups[key]] = cols
     eng = mode.joint_engaged
-    out[:, lay.joint_force] = _limit(aux.joint_force, params["joint_force_limit"], eng)
-    out[:, lay.joint_moment] = _limit(aux.joint_moment, params["joint_moment_limit"], eng)
-    out[:, lay.joint_travel] = _limit(aux.joint_travel, params["joint_travel_limit"], eng & model.joint_has_travel)
-    out[:, lay.joint_angle] = _limit(aux.joint_angle, params["joint_angle_limit"], eng & model.joint_has_angle)
-    beng = mode.bushing_engaged
-    out[:, lay.bushing_force] = _limit(aux.bushing_force, params["bushing_force_limit"], beng)
-    out[:, lay.bushing_moment] = _limit(aux.bushing_moment, params["bushing_moment_limit"], beng)
+    for key, value, lim, on in (("joint_force", aux.joint_force, "joint_force_limit", eng),
+                                ("joint_moment", aux.joint_moment, "joint_moment_limit", eng),
+                                ("joint_travel", aux.joint_travel, "joint_travel_limit", eng & model.joint_has_travel),
+                                ("joint_angle", aux.joint_angle, "joint_angle_limit", eng & model.joint_has_angle)):
+        out[:, lay.groups[key]] = limit(value, params[lim], on)
     return out
 
 
@@ -101,15 +75,17 @@ def live(ev0: np.ndarray, kink: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def apply(fired: np.ndarray, mode: Mode, lay: Layout) -> tuple[np.ndarray, np.ndarray]:
-    """Run the actions of fired columns ``fired (B, E)`` on ``mode`` in place.
+    """Run the actions of fired columns ``fired (B, E)`` on ``mode`` in place: a contact column
+    toggles its contact, a limit column releases its joint or bushing.
 
     Returns the joints ``(B, L)`` and bushings ``(B, U)`` released by these events.
     """
-    mode.spring_contact[:] ^= fired[:, lay.spring]
-    mode.pusher_contact[:] ^= fired[:, lay.pusher]
-    joints = (fired[:, lay.joint_force] | fired[:, lay.joint_moment]
-              | fired[:, lay.joint_travel] | fired[:, lay.joint_angle]) & mode.joint_engaged
-    bush = (fired[:, lay.bushing_force] | fired[:, lay.bushing_moment]) & mode.bushing_engaged
+    g = lay.groups
+    mode.spring_contact[:] ^= fired[:, g["spring_contact"]]
+    mode.pusher_contact[:] ^= fired[:, g["pusher_contact"]]
+    joints = (fired[:, g["joint_force"]] | fired[:, g["joint_moment"]]
+              | fired[:, g["joint_travel"]] | fired[:, g["joint_angle"]]) & mode.joint_engaged
+    bush = (fired[:, g["bushing_force"]] | fired[:, g["bushing_moment"]]) & mode.bushing_engaged
     mode.joint_engaged[:] &= ~joints
     mode.bushing_engaged[:] &= ~bush
     return joints, bush

@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from core.bodies import Kinematics, incidence, scatter
+
+
+class Loads(NamedTuple):
+    """One element kind's contribution to a right-hand side (numpy engine)."""
+
+    force: np.ndarray | None     # (B, N, 3) body forces, None when nothing acts
+    torque: np.ndarray | None    # (B, N, 3) body torques about the CGs
+    power: np.ndarray | None     # (B, E) or (B,) W, in the balance's frame (core.power)
+    aux: dict[str, np.ndarray]   # aux fields by name (core.dynamics.Aux)
 
 
 def pair_loads(

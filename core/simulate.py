@@ -75,7 +75,7 @@ class _Run:
         self.model, self.params = model, params
         B = params.batch
         self.B = B
-        self.lay = events.layout(model, params["pusher_kinks"].shape[-1])
+        self.lay = events.layout(model, params)
         self.tol = 1e-9 * model.dt
         self.t = np.zeros(B)
         self.y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],

@@ -1,32 +1,70 @@
-"""Thrusters: a tabulated thrust along a body-fixed direction at a body-fixed point."""
+"""Thrusters: a tabulated thrust along a body-fixed direction at a body-fixed point (both engines).
+
+The thrust ``F(t - t_start)`` (table in time since its start, linear between breakpoints) acts
+along the direction fixed in the body, at the point fixed in it. It starts at ``start.at`` or a
+delay after a joint's release (a mode: ``thruster_start`` is inf until known, ``thruster_on`` set when
+the start is reached), so a step that ends at the start instant integrates no thrust. Power ``f . v``
+at its point, in the balance's frame (``core.power``). The table's breakpoints are scheduled times.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from core.bodies import Kinematics, body_axes, points
-from core.loads import body_loads
-from core.model import Model
-from core.tables import interp
+from core.fused import header
+from core.fused.cache import njit
+from core.fused.kin import W_R, body_load, point
+from core.fused.power import add_power, point_velocity
+from core.fused.vec import SMALL, at, dot, interp, mul, scale
+from core.loads import Loads, body_loads
+from core.tables import interp as table
+
+N_THRUSTER = header.count("thrusters", "N_THRUSTER", lambda model, d: d.T)
+K_THRUSTER = header.count("thrusters", "K_THRUSTER", lambda model, d: d.KT)
+P_T_POINT = header.param("thrusters", "thruster_point", ("T", 3), "m")
+P_T_DIR = header.param("thrusters", "thruster_direction", ("T", 3), "-")
+P_T_ON = header.param("thrusters", "thruster_enabled", ("T",), "bool")
+P_T_START = header.param("thrusters", "thruster_start_at", ("T",), "s")
+P_T_DELAY = header.param("thrusters", "thruster_delay", ("T",), "s")
+P_T_TIME = header.param("thrusters", "thruster_time", ("T", "KT"), "s")
+P_T_F = header.param("thrusters", "thruster_force", ("T", "KT"), "N")
+P_T_KINK = header.param("thrusters", "thruster_kinks", ("T", "KT"), "s, inf where none")
+P_T_LAST = header.param("thrusters", "thruster_t_last", ("T",), "s")
+S_T_BODY = header.topology("thrusters", "thruster_body")
+S_T_AFTER = header.topology("thrusters", "thruster_after_joint")
+M_T_START = header.block("thrusters", "m", "thruster_start", lambda d: d.T)
+M_T_ON = header.block("thrusters", "m", "thruster_on", lambda d: d.T)
 
 
-def loads(kin: Kinematics, t: np.ndarray, model: Model, params: dict, start: np.ndarray,
-          started: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Body forces and torques (B, N, 3) of the thrusters ``started (B, T)`` at ``start``, and
-    each thruster's power ``(B, T)``: its force on the velocity of its point relative to ``v0 (B, 3)``
-    (the work balance's frame, ``core.power``).
-
-    Starting is a mode switched between steps, so a step that ends at the start instant
-    integrates no thrust, whatever its last stage evaluates.
-    """
+def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
+    """Body forces and torques (B, N, 3) of the thrusters ``mode.thruster_on (B, T)`` started at
+    ``mode.thruster_start``, and each thruster's power ``(B, T)``."""
+    if not (len(model.thruster_names) and mode.thruster_on.any()):
+        return Loads(None, None, None, {})
     body = model.thruster_body
-    on = started & params["thruster_enabled"]
-    tau = np.where(on, np.maximum(t[:, None] - start, 0.0), 0.0)
-    thrust = np.where(on, interp(tau, params["thruster_time"], params["thruster_force"]), 0.0)
+    on = mode.thruster_on & params["thruster_enabled"]
+    tau = np.where(on, np.maximum(t[:, None] - mode.thruster_start, 0.0), 0.0)
+    thrust = np.where(on, table(tau, params["thruster_time"], params["thruster_force"]), 0.0)
     p = points(kin, body, params["thruster_point"], params["body_cg"])
-    d_W = body_axes(kin, body, params["thruster_direction"])
-    f_W = thrust[..., None] * d_W
-    return (*body_loads(kin, body, p.p_W, f_W), np.sum(f_W * (p.v_W - v0[:, None]), axis=-1))
+    f_W = thrust[..., None] * body_axes(kin, body, params["thruster_direction"])
+    v0 = params["stack_velocity"]
+    return Loads(*body_loads(kin, body, p.p_W, f_W), np.sum(f_W * (p.v_W - v0[:, None]), axis=-1), {})
+
+
+@njit(**SMALL)
+def fused_loads(t, y, p, st, w, m, aux):
+    """``loads`` of one sample into ``w``'s body forces and torques, and its power."""
+    KT = st[K_THRUSTER]
+    for e in range(st[N_THRUSTER]):
+        if m[st[M_T_ON] + e] != 0.0 and p[st[P_T_ON] + e] != 0.0:
+            n = st[st[S_T_BODY] + e]
+            tau = max(t - m[st[M_T_START] + e], 0.0)
+            f = scale(interp(tau, p, st[P_T_TIME] + KT * e, st[P_T_F] + KT * e, KT),
+                      mul(w, st[W_R] + 9 * n, at(p, st[P_T_DIR] + 3 * e)))
+            _, v, arm = point(y, p, st, w, n, at(p, st[P_T_POINT] + 3 * e))
+            body_load(y, st, w, n, arm, f)
+            add_power(st, aux, dot(f, point_velocity(p, st, v)))
 
 
 def burning(t: np.ndarray, params: dict, start: np.ndarray, started: np.ndarray) -> np.ndarray:

@@ -8,8 +8,9 @@ import numpy as np
 
 from campaign.compute import InProcess
 from core.simulate import Result, simulate
+from jettison import examples
 from scenario.compile import compile_scenario
-from scenario.validation import validate
+from scenario.validation import load_document, validate
 
 
 def body(name: str, mass: float, cg: list[float], inertia: list[float], **extra) -> dict:
@@ -123,3 +124,36 @@ def sphere_gap(beta: float, samples: int = 1000, seed: int = 1, method: str = "s
             "dispersions": [{"target": "bodies.b.geometry.s.center[0]", "distribution": "normal", "sigma": sigma},
                             {"target": "bodies.b.mass", "distribution": "normal", "sigma": 1.0}, *(extra or [])],
             "sampling": {"method": method, "samples": samples, "seed": seed}}
+
+
+def mixed(spring: dict | None, pusher: str | None, bushing: bool, thruster: str | None, aero: bool,
+          gravity: bool, dt: float, history_every: int, release: float) -> dict:
+    """The LEA example's two bodies with a chosen set of elements (its weld, aero tables, pusher)."""
+    doc = load_document(examples.path("lea_hypersonic.yaml"))
+    for key in ("dispersions", "correlations", "sampling"):
+        doc.pop(key, None)
+    doc["simulation"] = {"t_end": 0.1, "dt": dt, "history_every": history_every}
+    doc["joints"][0]["release"] = {"at": release}
+    if not aero:
+        doc["environment"]["atmosphere"] = {"model": "none"}
+    if not gravity:
+        doc["environment"]["gravity"] = {"model": "none"}
+    forces = []
+    if pusher == "extension":
+        forces.append(doc["forces"][0])
+    elif pusher == "time":
+        by_time = {k: v for k, v in doc["forces"][0].items() if k != "force_vs_extension"}
+        forces.append({**by_time, "force_vs_time": {"time": [0.0, 0.03, 0.08], "force": [5.0e4, 4.0e4, 0.0]}})
+    if spring is not None:
+        forces.append({"name": "kick", "type": "spring", "bodies": ["interstage", "vehicle"], **spring})
+    if bushing:
+        forces.append({"name": "ring", "type": "bushing", "bodies": ["interstage", "vehicle"], "location": [0.0, 0.1, 0.0],
+                       "stiffness": [2e6, 2e6, 2e6, 2e5, 2e5, 2e5], "damping": [2e3, 2e3, 2e3, 2e2, 2e2, 2e2],
+                       "release": {"at": release + 0.01}})
+    if thruster is not None:
+        start = {"at": 0.02} if thruster == "at" else {"after_release_of": "interface", "delay": 0.005}
+        forces.append({"name": "retro", "type": "thruster", "body": "interstage", "point": [-1.2, 0.2, 0.0],
+                       "direction": [-1.0, 0.05, 0.0], "start": start,
+                       "thrust": {"time": [0.0, 0.01, 0.05, 0.06], "force": [0.0, 2.0e4, 2.0e4, 0.0]}})
+    doc["forces"] = forces
+    return doc

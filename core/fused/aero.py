@@ -8,45 +8,86 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
 
+from core.aero import FLIGHT_AXES, POSE_AXES
 from core.atmosphere import _H, _L, _P, _T, G0, GAMMA, R0, R_AIR
-from core.fused.layout import (
-    ATM,
-    N_AERO,
-    N_BODY,
-    P_AE_ALT0,
-    P_AE_AREA,
-    P_AE_CSCALE,
-    P_AE_FSCALE,
-    P_AE_ISCALE,
-    P_AE_LEN,
-    P_AE_POINT,
-    P_AE_RE,
-    P_AE_UP,
-    P_ATM_A,
-    P_ATM_RHO,
-    P_CG,
-    RADIAL,
-    S_AE_BODY,
-    S_AE_FREE,
-    S_AE_INTER,
-    S_AE_REL,
-    S_TB,
-    W_AC,
-    W_F,
-    W_FS,
-    W_IW,
-    W_IX,
-    W_R,
-    W_T,
-    W_TAB,
-    W_WW,
-)
+from core.fused import header
+from core.fused.cache import njit
+from core.fused.kin import N_BODY, P_CG, W_F, W_R, W_T, W_WW
 from core.fused.power import add_power, velocity
 from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_quaternion, sub
 
 DEG = 180.0 / math.pi
+AXES = FLIGHT_AXES + POSE_AXES        # a table axis' code is its position here
+ATMOSPHERE = {"constant": 1, "us1976": 2}
+
+
+def tables(model) -> tuple[list, list, np.ndarray]:
+    """The aero tables of ``model``: per aero body its free and interaction table number (-1:
+    none), the descriptor of each table (axis count, values offset, then code, length and grid
+    offset per axis; offsets into the table block) and the table block (grids, C-order values)."""
+    ids: list[list[int]] = []
+    desc: list[list[int]] = []
+    block: list[np.ndarray] = []
+    size = 0
+    for group in (model.aero.free, model.aero.interaction) if model.aero else ():
+        col = []
+        for t in group:
+            if t is None:
+                col.append(-1)
+                continue
+            d = [len(t.axes), 0]
+            for name, grid in zip(t.axes, t.grids, strict=True):
+                d += [AXES.index(name), len(grid), size]
+                block.append(grid)
+                size += len(grid)
+            d[1] = size
+            block.append(t.values.ravel())
+            size += t.values.size
+            col.append(len(desc))
+            desc.append(d)
+        ids.append(col)
+    return ids, desc, np.concatenate(block) if block else np.zeros(0)
+
+
+def _descriptors(model, d, address):
+    """Per table the address of its descriptor, then the descriptors (they follow the addresses)."""
+    desc = tables(model)[1]
+    starts = np.cumsum([0] + [len(x) for x in desc])[:-1]
+    return list(address + len(desc) + starts) + [v for x in desc for v in x]
+
+
+def _ids(k):
+    return lambda model, d, at: tables(model)[0][k] if model.aero else []
+
+
+_A = lambda d: d.A  # noqa: E731
+N_AERO = header.count("aero", "N_AERO", lambda model, d: d.A)
+ATM = header.count("aero", "ATMOSPHERE", lambda model, d: ATMOSPHERE.get(model.aero.atmosphere, 0) if model.aero else 0)
+RADIAL = header.count("aero", "RADIAL", lambda model, d: int(bool(model.aero and model.aero.radial)))
+P_AE_AREA = header.param("aero", "aero_area", ("A",), "m2", optional=True)
+P_AE_LEN = header.param("aero", "aero_length", ("A",), "m", optional=True)
+P_AE_POINT = header.param("aero", "aero_point", ("A", 3), "m", optional=True)
+P_AE_FSCALE = header.param("aero", "aero_free_scale", ("A",), "-", optional=True)
+P_AE_CSCALE = header.param("aero", "aero_coef_scale", ("A", 6), "-", optional=True)
+P_AE_ISCALE = header.param("aero", "aero_inter_scale", ("A",), "-", optional=True)
+P_AE_ALT0 = header.param("aero", "origin_altitude", (), "m", optional=True)
+P_AE_UP = header.param("aero", "aero_up", (3,), "-", optional=True)
+P_AE_RE = header.param("aero", "aero_earth_radius", (), "m", optional=True)
+P_ATM_RHO = header.param("aero", "atm_density", (), "kg/m3", optional=True)
+P_ATM_A = header.param("aero", "atm_sound", (), "m/s", optional=True)
+S_AE_BODY = header.topology("aero", "aero_body", get=lambda model, d, at: model.aero.bodies if model.aero else [])
+S_AE_REL = header.topology("aero", "aero_relative_to",
+                           get=lambda model, d, at: model.aero.relative_to if model.aero else [])
+S_AE_FREE = header.topology("aero", "aero_free_table", get=_ids(0))
+S_AE_INTER = header.topology("aero", "aero_interaction_table", get=_ids(1))
+S_TB = header.topology("aero", "aero_table_descriptors", get=_descriptors)
+W_TAB = header.block("aero", "w", "tables", lambda d: d.TAB)      # read-only, put in place by layout.work
+W_FS = header.block("aero", "w", "flight_state", lambda d: 4 * d.N)
+W_IX = header.block("aero", "w", "table_index", lambda d: d.X)
+W_IW = header.block("aero", "w", "table_weight", lambda d: d.X)
+W_AC = header.block("aero", "w", "coefficients", lambda d: 12)
 
 
 @njit(**SMALL)
@@ -172,3 +213,10 @@ def loads(y, p, st, w, aux):
         add_to(w, st[W_F] + 3 * n, f_W)
         add_to(w, st[W_T] + 3 * n, t_W)
         add_power(st, aux, dot(f_W, velocity(y, p, st, n)) + dot(t_W, at(w, st[W_WW] + 3 * n)))
+
+
+@njit(**SMALL)
+def fused_loads(t, y, p, st, w, m, aux):
+    """The element contract's kernel form (``core.aero.loads``)."""
+    if st[N_AERO]:
+        loads(y, p, st, w, aux)

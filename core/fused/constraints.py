@@ -13,54 +13,67 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
 
 from core.cfe import EPS, REDUNDANT
-from core.fused.kin import point
-from core.fused.layout import (
-    A_JANGLE,
-    A_JD,
-    A_JDR,
-    A_JF,
-    A_JM,
-    A_JTRAVEL,
-    M_ENGAGED,
-    N_BODY,
-    N_JOINT,
-    P_ETA,
-    P_INV_INERTIA,
-    P_J_FRAME,
-    P_J_LOC,
-    P_MASS,
-    S_J_A,
-    S_J_B,
-    S_J_BLOCKED,
-    S_J_ROT,
-    W_A,
-    W_AXES,
-    W_BODY,
-    W_C,
-    W_CH,
-    W_CHD,
-    W_CHINV,
-    W_DU,
-    W_DX,
-    W_EA,
-    W_EB,
-    W_INV_I,
-    W_INV_M,
-    W_J,
-    W_JM,
-    W_JOINT,
-    W_KIND,
-    W_R,
-    W_RES,
-    W_RHS,
-    W_S,
-    W_WW,
-    W_X,
-)
+from core.fused import header
+from core.fused.cache import njit
+from core.fused.kin import N_BODY, P_INV_INERTIA, P_MASS, W_R, W_WW, point
 from core.fused.vec import JIT, SMALL, add, at, cross, dot, mul, norm, scale, store, sub
+from core.joints import static_row_mask
+from core.limits import fused_limit
+
+N_JOINT = header.count("joints", "N_JOINT", lambda model, d: d.L)
+P_ETA = header.param("joints", "baumgarte_eta", (), "1/s")
+P_J_LOC = header.param("joints", "joint_location", ("L", 3), "m")
+# the frames transposed: row k of each 3x3 block is joint axis k (stack axes)
+P_J_FRAME = header.param("joints", "joint_frame", ("L", 3, 3), "-",
+                         get=lambda model, params, d: np.swapaxes(params["joint_frame"], -1, -2))
+P_J_RELEASE = header.param("joints", "joint_release_at", ("L",), "s")
+P_J_FLIM = header.param("joints", "joint_force_limit", ("L",), "N")
+P_J_MLIM = header.param("joints", "joint_moment_limit", ("L",), "N m")
+P_J_TLIM = header.param("joints", "joint_travel_limit", ("L",), "m")
+P_J_ALIM = header.param("joints", "joint_angle_limit", ("L",), "rad")
+S_J_A = header.topology("joints", "joint_body_a")
+S_J_B = header.topology("joints", "joint_body_b")
+S_J_BLOCKED = header.topology("joints", "joint_blocked", get=lambda model, d, at: static_row_mask(model))
+S_J_ROT = header.topology("joints", "joint_rot_rows", get=lambda model, d, at: np.asarray(model.joint_rot_rows, int))
+S_J_TRAVEL = header.topology("joints", "joint_has_travel")
+S_J_ANGLE = header.topology("joints", "joint_has_angle")
+M_ENGAGED = header.block("joints", "m", "joint_engaged", lambda d: d.L)
+A_JF = header.block("joints", "a", "joint_force", lambda d: d.L)
+A_JM = header.block("joints", "a", "joint_moment", lambda d: d.L)
+A_JD = header.block("joints", "a", "joint_drift", lambda d: d.L)
+A_JTRAVEL = header.block("joints", "a", "joint_travel", lambda d: d.L)
+A_JANGLE = header.block("joints", "a", "joint_angle", lambda d: d.L)
+A_JDR = header.block("joints", "a", "joint_drift_rot", lambda d: d.L)
+E_J_FORCE = header.events("joints", "joint_force", lambda d: d.L)
+E_J_MOMENT = header.events("joints", "joint_moment", lambda d: d.L)
+E_J_TRAVEL = header.events("joints", "joint_travel", lambda d: d.L)
+E_J_ANGLE = header.events("joints", "joint_angle", lambda d: d.L)
+# scratch of the solve: K = 6 L candidate rows
+_K = lambda d: 6 * d.L  # noqa: E731
+W_DU = header.block("solve", "w", "accelerations", lambda d: 6 * d.N)
+W_INV_I = header.block("solve", "w", "inv_inertia_inertial", lambda d: 9 * d.N)
+W_EA = header.block("solve", "w", "frame_a", lambda d: 9)
+W_EB = header.block("solve", "w", "frame_b", lambda d: 9)
+W_J = header.block("solve", "w", "jacobian", lambda d: 12 * _K(d))
+W_JM = header.block("solve", "w", "jacobian_times_inv_mass", lambda d: 12 * _K(d))
+W_C = header.block("solve", "w", "rhs_bias", _K)
+W_AXES = header.block("solve", "w", "row_axes", lambda d: 3 * _K(d))
+W_A = header.block("solve", "w", "schur", lambda d: _K(d) ** 2)
+W_CH = header.block("solve", "w", "cholesky", lambda d: _K(d) ** 2)
+W_CHINV = header.block("solve", "w", "cholesky_inverse", lambda d: _K(d) ** 2)
+W_RHS = header.block("solve", "w", "rhs", _K)
+W_X = header.block("solve", "w", "lambda", _K)
+W_RES = header.block("solve", "w", "residual", _K)
+W_DX = header.block("solve", "w", "refinement", _K)
+W_S = header.block("solve", "w", "jacobi_scale", _K)
+W_BODY = header.block("solve", "w", "row_bodies", lambda d: 2 * _K(d))
+W_KIND = header.block("solve", "w", "row_kind", _K)
+W_JOINT = header.block("solve", "w", "row_joint", _K)
+W_INV_M = header.block("solve", "w", "inv_mass", lambda d: d.N)
+W_CHD = header.block("solve", "w", "cholesky_diagonal", _K)
 
 
 @njit(**SMALL)
@@ -311,3 +324,16 @@ def apply(y, p, st, w, mode, aux):
         aux[st[A_JF] + j] = norm(f)
         aux[st[A_JM] + j] = norm(t)
     return True
+
+
+@njit(**SMALL)
+def fused_events(p, st, m, a, ev):
+    """The joints' limit columns of one sample (``core.events.values``): force, moment, and the
+    travel of sliders and cylindricals and the angle of hinges, each over its limit."""
+    cf, cm, ct, ca = st[E_J_FORCE], st[E_J_MOMENT], st[E_J_TRAVEL], st[E_J_ANGLE]
+    for j in range(st[N_JOINT]):
+        eng = m[st[M_ENGAGED] + j] != 0.0
+        ev[cf + j] = fused_limit(a[st[A_JF] + j], p[st[P_J_FLIM] + j], eng)
+        ev[cm + j] = fused_limit(a[st[A_JM] + j], p[st[P_J_MLIM] + j], eng)
+        ev[ct + j] = fused_limit(a[st[A_JTRAVEL] + j], p[st[P_J_TLIM] + j], eng and st[st[S_J_TRAVEL] + j] != 0)
+        ev[ca + j] = fused_limit(a[st[A_JANGLE] + j], p[st[P_J_ALIM] + j], eng and st[st[S_J_ANGLE] + j] != 0)

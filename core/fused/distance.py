@@ -4,10 +4,67 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
 
-from core.fused.layout import N_CL_ROW, P_CG, P_CL_POINTS, P_CL_RADII, P_CL_SIDE, S_CL_B1, S_CL_B2, S_CL_KIND, S_CL_PAIR, W_R
+from core.fused import header
+from core.fused.cache import njit
+from core.fused.kin import P_CG, W_R
 from core.fused.vec import JIT, SMALL, add, at, dot, mul_t, norm, scale, sub
+
+KINDS = ("ps", "pc", "pt", "cc")
+_POINTS = {"ps": ("p", "a"), "pc": ("p", "a", "b"), "pt": ("p", "a", "b"), "cc": ("a1", "b1", "a2", "b2")}
+_RADII = {"ps": ("r", "pr"), "pc": ("r", "pr"), "pt": ("r", "pr"), "cc": ("r1", "r2")}
+
+
+def _present(model):
+    cm = model.clearance
+    return [(ki, name, cm.rows[name]) for ki, name in enumerate(KINDS) if len(cm.rows.get(name, ()))]
+
+
+def _points(model, params, d):
+    """Per row four points ``(B, R, 4, 3)``: a tube's unit axis in its free fourth slot (no root
+    per point and step), zeros in unused slots."""
+    out = []
+    for _, name, _ in _present(model):
+        p4 = np.stack([params[f"cl_{name}_{n}"] for n in _POINTS[name]], axis=2)
+        if name == "pt":
+            ab = p4[:, :, 2] - p4[:, :, 1]
+            p4 = np.concatenate((p4, (ab / np.linalg.norm(ab, axis=-1, keepdims=True))[:, :, None]), axis=2)
+        out.append(np.concatenate((p4, np.zeros(p4.shape[:2] + (4 - p4.shape[2], 3))), axis=2))
+    return np.concatenate(out, axis=1) if out else np.zeros((len(params["body_mass"]), 0))
+
+
+def _radii(model, params, d):
+    out = [np.stack([params[f"cl_{name}_{n}"] for n in _RADII[name]], axis=2) for _, name, _ in _present(model)]
+    return np.concatenate(out, axis=1) if out else np.zeros((len(params["body_mass"]), 0))
+
+
+def _side(model, params, d):
+    B = len(params["body_mass"])
+    out = [params[f"cl_{name}_side"] if name == "pt" else np.ones((B, len(rows))) for _, name, rows in _present(model)]
+    return np.concatenate(out, axis=1) if out else np.zeros((B, 0))
+
+
+def _rows(column):
+    def get(model, d, at):
+        out = []
+        for ki, name, rows in _present(model):
+            bodies = model.clearance.bodies[name]
+            out += {"kind": [ki] * len(rows), "pair": list(rows), "b1": list(bodies[:, 0]),
+                    "b2": list(bodies[:, 1])}[column]
+        return out
+    return get
+
+
+N_PAIR = header.count("clearance", "N_PAIR", lambda model, d: d.C)
+N_CL_ROW = header.count("clearance", "N_CL_ROW", lambda model, d: d.R)
+P_CL_POINTS = header.param("clearance", "clearance_points", ("R", 4, 3), "m", get=_points)
+P_CL_RADII = header.param("clearance", "clearance_radii", ("R", 2), "m", get=_radii)
+P_CL_SIDE = header.param("clearance", "clearance_side", ("R",), "+-1", get=_side)
+S_CL_KIND = header.topology("clearance", "clearance_kind", get=_rows("kind"))
+S_CL_PAIR = header.topology("clearance", "clearance_pair", get=_rows("pair"))
+S_CL_B1 = header.topology("clearance", "clearance_body_1", get=_rows("b1"))
+S_CL_B2 = header.topology("clearance", "clearance_body_2", get=_rows("b2"))
 
 
 @njit(**SMALL)

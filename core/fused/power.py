@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
-from numba import njit
-
-from core.fused.layout import A_POW, P_INERTIA, P_MASS, P_V0
+from core.fused import header
+from core.fused.cache import njit
+from core.fused.kin import P_INERTIA, P_MASS
 from core.fused.vec import SMALL, dot, mul, sub
+from core.power import QUADRATURES
+
+P_V0 = header.param("power", "stack_velocity", (3,), "m/s")      # the balance's frame moves at it
+A_POW = header.block("power", "a", "power", lambda d: QUADRATURES)    # (P, |P|) of one evaluation
+W_PB = header.block("power", "w", "rate_power_before", lambda d: d.N)  # per body, before the solve
 
 
 @njit(**SMALL)

@@ -14,79 +14,58 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
-from core.clearance import MIN_TIME_TIE
-from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
-from core.fused import distance, forces
-from core.fused.layout import (
+from core import bushings, pushers, springs
+from core.bushings import (
     A_BF,
     A_BG,
     A_BM,
     A_BR,
-    A_JANGLE,
+    E_BU_FORCE,
+    E_BU_MOMENT,
+    M_BU_ENGAGED,
+    N_BUSHING,
+    P_BU_ON,
+    P_BU_RELEASE,
+)
+from core.clearance import MIN_TIME_TIE
+from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
+from core.fused import constraints, distance, forces, kin
+from core.fused.cache import njit
+from core.fused.constraints import (
     A_JD,
     A_JDR,
     A_JF,
     A_JM,
-    A_JTRAVEL,
-    A_POW,
-    A_PU_S,
-    A_SP_LAW,
-    A_SP_S,
-    C_DT,
-    C_FREE_DT,
-    C_HISTORY_DT,
-    C_T_END,
-    C_TOL,
-    K_PUSHER,
-    K_THRUSTER,
-    M_BU_ENGAGED,
+    E_J_ANGLE,
+    E_J_FORCE,
+    E_J_MOMENT,
+    E_J_TRAVEL,
     M_ENGAGED,
-    M_PU_CONTACT,
-    M_SP_CONTACT,
+    N_JOINT,
+    P_J_RELEASE,
+)
+from core.fused.distance import N_PAIR
+from core.fused.kin import N_BODY
+from core.fused.layout import C_DT, C_FREE_DT, C_HISTORY_DT, C_T_END, C_TOL, N_A, N_EVENT, N_M, P_CONST, S_KINK
+from core.fused.power import A_POW
+from core.fused.vec import ALLOCATING, JIT, SMALL
+from core.pushers import E_PU_CONTACT, K_PUSHER, M_PU_CONTACT, N_PUSHER, P_PU_ON, P_PU_TKINK
+from core.springs import E_SP_CONTACT, M_SP_CONTACT, N_SPRING, P_SP_ON, P_SP_PRELOAD
+from core.tableau import RK4
+from core.thrusters import (
+    K_THRUSTER,
     M_T_ON,
     M_T_START,
-    N_A,
-    N_BODY,
-    N_BUSHING,
-    N_EVENT,
-    N_JOINT,
-    N_M,
-    N_PAIR,
-    N_PUSHER,
-    N_SPRING,
     N_THRUSTER,
-    P_BU_FLIM,
-    P_BU_MLIM,
-    P_BU_ON,
-    P_BU_RELEASE,
-    P_CONST,
-    P_J_ALIM,
-    P_J_FLIM,
-    P_J_MLIM,
-    P_J_RELEASE,
-    P_J_TLIM,
-    P_PU_KINK,
-    P_PU_ON,
-    P_PU_STROKE,
-    P_PU_TKINK,
-    P_SP_K,
-    P_SP_ON,
-    P_SP_PRELOAD,
-    P_SP_STROKE,
     P_T_DELAY,
     P_T_F,
     P_T_KINK,
     P_T_LAST,
     P_T_ON,
     P_T_START,
-    S_J_ANGLE,
-    S_J_TRAVEL,
     S_T_AFTER,
 )
-from core.fused.vec import ALLOCATING, JIT, SMALL
-from core.tableau import RK4
 
 Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift",
                          "drift_rot", "work"])
@@ -104,47 +83,17 @@ def const(p, st, k):
 
 @njit(**JIT)
 def is_kink(st, e):
-    first = st[N_SPRING] + st[N_PUSHER]
-    return first <= e < first + st[N_PUSHER] * st[K_PUSHER]
-
-
-@njit(**JIT)
-def _limit(value, limit, engaged):
-    if engaged and math.isfinite(limit):
-        return (limit - abs(value)) / limit
-    return INF
+    """Event column e fires on a sign change, not on turning negative (``header.events``)."""
+    return st[st[S_KINK] + e] != 0
 
 
 @njit(**JIT)
 def events(p, st, m, a, ev):
-    """Event columns of one state (``core.events.values``, the same layout)."""
-    Ns, Np, L, K = st[N_SPRING], st[N_PUSHER], st[N_JOINT], st[K_PUSHER]
-    for e in range(Ns):
-        stroke = p[st[P_SP_STROKE] + e]
-        sc = max(max(p[st[P_SP_PRELOAD] + e], p[st[P_SP_K] + e] * stroke), 1e-9)
-        margin = min((stroke - a[st[A_SP_S] + e]) / stroke, a[st[A_SP_LAW] + e] / sc)
-        ev[e] = (margin if m[st[M_SP_CONTACT] + e] != 0.0 else -margin) if p[st[P_SP_ON] + e] != 0.0 else INF
-    c = Ns
-    for e in range(Np):
-        stroke = p[st[P_PU_STROKE] + e]
-        pm = (stroke - a[st[A_PU_S] + e]) / stroke
-        ev[c + e] = (pm if m[st[M_PU_CONTACT] + e] != 0.0 else -pm) if p[st[P_PU_ON] + e] != 0.0 else INF
-        for k in range(K):
-            x = p[st[P_PU_KINK] + K * e + k]
-            ev[c + Np + e * K + k] = (a[st[A_PU_S] + e] - x) / stroke if math.isfinite(x) else INF
-    c += Np + Np * K
-    for j in range(L):
-        eng = m[st[M_ENGAGED] + j] != 0.0
-        ev[c + j] = _limit(a[st[A_JF] + j], p[st[P_J_FLIM] + j], eng)
-        ev[c + L + j] = _limit(a[st[A_JM] + j], p[st[P_J_MLIM] + j], eng)
-        ev[c + 2 * L + j] = _limit(a[st[A_JTRAVEL] + j], p[st[P_J_TLIM] + j], eng and st[st[S_J_TRAVEL] + j] != 0)
-        ev[c + 3 * L + j] = _limit(a[st[A_JANGLE] + j], p[st[P_J_ALIM] + j], eng and st[st[S_J_ANGLE] + j] != 0)
-    c += 4 * L
-    U = st[N_BUSHING]
-    for u in range(U):
-        eng = m[st[M_BU_ENGAGED] + u] != 0.0
-        ev[c + u] = _limit(a[st[A_BF] + u], p[st[P_BU_FLIM] + u], eng)
-        ev[c + U + u] = _limit(a[st[A_BM] + u], p[st[P_BU_MLIM] + u], eng)
+    """Event columns of one state (``core.events.values``): each element's groups at their columns."""
+    springs.fused_events(p, st, m, a, ev)
+    pushers.fused_events(p, st, m, a, ev)
+    constraints.fused_events(p, st, m, a, ev)
+    bushings.fused_events(p, st, m, a, ev)
 
 
 @njit(**JIT)
@@ -308,22 +257,21 @@ def scheduled_actions(t, p, st, m, release_times):
 @njit(**JIT)
 def apply(t, fired, p, st, m, release_times):
     """Actions of the fired columns (``core.events.apply``); True when any column fired."""
-    Ns, Np, L = st[N_SPRING], st[N_PUSHER], st[N_JOINT]
-    for e in range(Ns):
-        if fired[e]:
+    cs, cp = st[E_SP_CONTACT], st[E_PU_CONTACT]
+    for e in range(st[N_SPRING]):
+        if fired[cs + e]:
             m[st[M_SP_CONTACT] + e] = 1.0 - m[st[M_SP_CONTACT] + e]
-    for e in range(Np):
-        if fired[Ns + e]:
+    for e in range(st[N_PUSHER]):
+        if fired[cp + e]:
             m[st[M_PU_CONTACT] + e] = 1.0 - m[st[M_PU_CONTACT] + e]
-    c = Ns + Np + Np * st[K_PUSHER]
-    for j in range(L):
-        hit = fired[c + j] or fired[c + L + j] or fired[c + 2 * L + j] or fired[c + 3 * L + j]
+    cf, cm, ct, ca = st[E_J_FORCE], st[E_J_MOMENT], st[E_J_TRAVEL], st[E_J_ANGLE]
+    for j in range(st[N_JOINT]):
+        hit = fired[cf + j] or fired[cm + j] or fired[ct + j] or fired[ca + j]
         if hit and m[st[M_ENGAGED] + j] != 0.0:
             release(t, j, p, st, m, release_times)
-    c += 4 * L
-    U = st[N_BUSHING]
-    for u in range(U):
-        if (fired[c + u] or fired[c + U + u]) and m[st[M_BU_ENGAGED] + u] != 0.0:
+    bf, bm = st[E_BU_FORCE], st[E_BU_MOMENT]
+    for u in range(st[N_BUSHING]):
+        if (fired[bf + u] or fired[bm + u]) and m[st[M_BU_ENGAGED] + u] != 0.0:
             release_bushing(t, u, st, m, release_times)
     for e in range(fired.shape[0]):
         if fired[e]:
@@ -365,7 +313,7 @@ def metrics(t, y, p, st, w, a, cl, tally):
         drift[L + u] = max(drift[L + u], a[st[A_BG] + u])
         drift_rot[L + u] = max(drift_rot[L + u], a[st[A_BR] + u])
     if st[N_PAIR]:
-        forces.kinematics(y, st, w)
+        kin.kinematics(y, st, w)
         distance.evaluate(y, p, st, w, cl)
         for q in range(st[N_PAIR]):
             if cl[q] < cl_min[q] - MIN_TIME_TIE:

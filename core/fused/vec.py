@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from numba import njit
+from core.fused.cache import njit
 
 # No reference counting inside the kernel (``_nrt=False``): its functions only read and write
 # buffers that ``stepper.run`` allocates and holds, and the atomic counter updates on every array

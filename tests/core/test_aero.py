@@ -153,13 +153,13 @@ def test_interaction_increment_follows_its_table_and_vanishes_where_it_says():
     for dx, cn in ((0.0, 0.35), (0.5, 0.25), (1.0, 0.15), (2.0, 0.05), (3.5, 0.05)):
         moved = y.copy()
         moved[:, 1, 0] += dx
-        F, _ = aero.loads(kinematics(moved), model.aero, params)
+        F, _ = aero.body_loads(kinematics(moved), model.aero, params)
         assert F[0, 1, 2] == pytest.approx(-qS * cn, rel=1e-12), dx
         assert np.all(F[0, 0] == 0.0)                               # the carrier has no tables
     overrides = {"bodies.b.aero.interaction.scale": np.array([0.0, 2.0]), "bodies.b.aero.free.CN.scale": np.array([1.0, 0.0])}
     model, params = compile_scenario(validate(doc), overrides, 2)
     y2 = np.repeat(y, 2, axis=0)
-    F, _ = aero.loads(kinematics(y2), model.aero, params)
+    F, _ = aero.body_loads(kinematics(y2), model.aero, params)
     np.testing.assert_allclose(F[:, 1, 2], [-qS * 0.05, -qS * 0.6], rtol=1e-12)
 
 

@@ -273,20 +273,20 @@ def test_bushings_released_by_time_force_and_moment():
 
 
 def test_cache_folder_changes_when_any_kernel_source_changes(tmp_path):
-    """numba checks only a function's own file; the folder's digest covers its siblings."""
+    """numba checks only a function's own file; the folder's digest covers every source of
+    ``core``: the kernel's siblings, and the element modules and constants compiled into it."""
     from core.fused import cache_dir
-    (tmp_path / "forces.py").write_text("x = 1\n")
-    (tmp_path / "stepper.py").write_text("y = 2\n")
+    (tmp_path / "fused").mkdir()
+    (tmp_path / "fused" / "forces.py").write_text("x = 1\n")
+    (tmp_path / "springs.py").write_text("y = 2\n")
     first = cache_dir(tmp_path)
     assert cache_dir(tmp_path) == first                     # sources unchanged: the same cache
-    (tmp_path / "forces.py").write_text("x = 3\n")
-    assert cache_dir(tmp_path) != first                     # a sibling changed: another folder
+    (tmp_path / "fused" / "forces.py").write_text("x = 3\n")
+    second = cache_dir(tmp_path)
+    assert second != first                                  # a kernel module changed: another folder
+    (tmp_path / "springs.py").write_text("y = 4\n")
+    assert cache_dir(tmp_path) not in (first, second)       # an element module changed
     assert tmp_path not in cache_dir(tmp_path).parents      # never beside the sources
-    baked = tmp_path / "tableau.txt"
-    baked.write_text("c = (0.0, 0.5)\n")
-    before = cache_dir(tmp_path, (baked,))
-    baked.write_text("c = (0.0, 1.0)\n")
-    assert cache_dir(tmp_path, (baked,)) != before          # a compiled-in constant changed
 
 
 @pytest.mark.parametrize("variable", ["NUMBA_CACHE_DIR", "XDG_CACHE_HOME"])

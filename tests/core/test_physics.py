@@ -14,12 +14,6 @@ from tests.helpers import energy, history_states, momenta, run, two_bodies
 WELD = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld"}
 
 
-@pytest.fixture(params=("numpy", "numba"))
-def engine(request):
-    """Each test that reads no history runs on both engines (a history sample is always numpy's)."""
-    return request.param
-
-
 def thruster(name, point, direction, force, on="b", start=0.0):
     return {"name": name, "type": "thruster", "body": on, "point": point, "direction": direction,
             "thrust": {"time": [0.0, 10.0], "force": [force, force]}, "start": {"at": start}}

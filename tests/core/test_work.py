@@ -21,10 +21,9 @@ from hypothesis import strategies as st
 from core.bodies import initial_state
 from core.power import kinetic_energy
 from core.simulate import simulate
-from jettison import examples
 from scenario.compile import compile_scenario
-from scenario.validation import load_document, validate
-from tests.helpers import two_bodies
+from scenario.validation import validate
+from tests.helpers import mixed, two_bodies
 
 ENGINES = ("numpy", "numba")
 WELD = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld"}
@@ -110,39 +109,6 @@ def test_kickoff_energy_is_the_springs_work(springs, release, dt, history_every,
         assert abs(res.energy_error_rel[0]) < 1e-6, engine
 
 
-def mixed(spring: dict | None, pusher: str | None, bushing: bool, thruster: str | None, aero: bool,
-          gravity: bool, dt: float, history_every: int, release: float) -> dict:
-    """The LEA example's two bodies with a chosen set of elements (its weld, aero tables, pusher)."""
-    doc = load_document(examples.path("lea_hypersonic.yaml"))
-    for key in ("dispersions", "correlations", "sampling"):
-        doc.pop(key, None)
-    doc["simulation"] = {"t_end": 0.1, "dt": dt, "history_every": history_every}
-    doc["joints"][0]["release"] = {"at": release}
-    if not aero:
-        doc["environment"]["atmosphere"] = {"model": "none"}
-    if not gravity:
-        doc["environment"]["gravity"] = {"model": "none"}
-    forces = []
-    if pusher == "extension":
-        forces.append(doc["forces"][0])
-    elif pusher == "time":
-        by_time = {k: v for k, v in doc["forces"][0].items() if k != "force_vs_extension"}
-        forces.append({**by_time, "force_vs_time": {"time": [0.0, 0.03, 0.08], "force": [5.0e4, 4.0e4, 0.0]}})
-    if spring is not None:
-        forces.append({"name": "kick", "type": "spring", "bodies": ["interstage", "vehicle"], **spring})
-    if bushing:
-        forces.append({"name": "ring", "type": "bushing", "bodies": ["interstage", "vehicle"], "location": [0.0, 0.1, 0.0],
-                       "stiffness": [2e6, 2e6, 2e6, 2e5, 2e5, 2e5], "damping": [2e3, 2e3, 2e3, 2e2, 2e2, 2e2],
-                       "release": {"at": release + 0.01}})
-    if thruster is not None:
-        start = {"at": 0.02} if thruster == "at" else {"after_release_of": "interface", "delay": 0.005}
-        forces.append({"name": "retro", "type": "thruster", "body": "interstage", "point": [-1.2, 0.2, 0.0],
-                       "direction": [-1.0, 0.05, 0.0], "start": start,
-                       "thrust": {"time": [0.0, 0.01, 0.05, 0.06], "force": [0.0, 2.0e4, 2.0e4, 0.0]}})
-    doc["forces"] = forces
-    return doc
-
-
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(spring=st.none() | spring_st, pusher=st.sampled_from([None, "extension", "time"]),
        bushing=st.booleans(), thruster=st.sampled_from([None, "at", "after"]), aero=st.booleans(),
@@ -170,8 +136,8 @@ def test_the_balance_sees_a_load_whose_power_is_missing(monkeypatch):
     real = dynamics.thrusters.loads
 
     def unmetered(*args, **kwargs):
-        f, tq, pw = real(*args, **kwargs)
-        return f, tq, 0.0 * pw
+        out = real(*args, **kwargs)
+        return out._replace(power=None if out.power is None else 0.0 * out.power)
 
     doc = mixed(None, None, False, "at", False, False, 5e-4, 1, 0.0)
     model, params = compile_scenario(validate(doc), None, 1)
