@@ -34,11 +34,13 @@ from scenario.validation import load, load_document, validate
 def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
     """One sample, event by event: returns the end state (N, 13)."""
     N = model.n_body
-    y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
+    zero = np.zeros((1, 3))     # the engines' frame (core.bodies.inertial); the metrics do not depend on it
+    y = initial_state(params["body_cg"], zero, zero,
                       params["stack_quaternion"], params["stack_rate"])[0]
     lay = events.layout(model, params)
     mode = Mode(np.ones((1, model.n_joint), bool), params["spring_enabled"].copy(), params["pusher_enabled"].copy(),
-                params["bushing_enabled"].copy(), np.full((1, 0), np.inf), np.zeros((1, 0), bool))
+                params["bushing_enabled"].copy(), np.full((1, 0), np.inf), np.zeros((1, 0), bool),
+                params["stack_position"].copy())
     t = 0.0
     release = params["joint_release_at"][0]
     while t < model.t_end - 1e-12:

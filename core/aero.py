@@ -19,6 +19,7 @@ from core import quaternion as quat
 from core.bodies import Kinematics
 from core.loads import Loads
 from core.tables import grid_interp
+from core.vector import cross
 
 COEFFICIENTS = ("CA", "CY", "CN", "Cl", "Cm", "Cn")
 FLIGHT_AXES = ("mach", "alpha_deg", "beta_deg")
@@ -92,10 +93,12 @@ def coefficients(kin: Kinematics, model: AeroModel, params, fs: FlightState) -> 
     return C
 
 
-def body_loads(kin: Kinematics, model: AeroModel, params) -> tuple[np.ndarray, np.ndarray]:
-    """Inertial force at the CG and torque about the CG of every body, ``(B, N, 3)`` each."""
+def body_loads(kin: Kinematics, model: AeroModel, params,
+               fs: FlightState | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Inertial force at the CG and torque about the CG of every body, ``(B, N, 3)`` each;
+    ``fs`` the flight state when ``kin`` is not inertial (``loads``)."""
     B, N = kin.r_W.shape[:2]
-    fs = flight_state(kin, model, params)
+    fs = flight_state(kin, model, params) if fs is None else fs
     C = coefficients(kin, model, params, fs)
     n = model.bodies
     qS = fs["q"][:, n] * params["aero_area"]                                  # (B, A)
@@ -106,7 +109,7 @@ def body_loads(kin: Kinematics, model: AeroModel, params) -> tuple[np.ndarray, n
     F = np.zeros((B, N, 3))
     T = np.zeros((B, N, 3))
     F[:, n] = np.einsum("baij,baj->bai", R, f_B)
-    T[:, n] = np.einsum("baij,baj->bai", R, m_B + np.cross(arm_B, f_B))
+    T[:, n] = np.einsum("baij,baj->bai", R, m_B + cross(arm_B, f_B))
     return F, T
 
 
@@ -115,9 +118,13 @@ def loads(kin: Kinematics, t: np.ndarray, model, params, mode) -> Loads:
     body's power ``F . v + T . w`` ``(B, N)`` in the balance's frame; nothing without aero."""
     if model.aero is None:
         return Loads(None, None, None, {})
-    F, T = body_loads(kin, model.aero, params)
-    v_rel = kin.v_W - params["stack_velocity"][:, None]
-    return Loads(F, T, np.sum(F * v_rel, axis=-1) + np.sum(T * kin.w_W, axis=-1), {})
+    v0 = params["stack_velocity"][:, None]
+    origin = mode.frame[:, None] + v0 * t[:, None, None]      # core.bodies.inertial
+    # airspeed and altitude from the inertial state; the bodies' relative pose from the engines'
+    # positions themselves (a difference of two ECI positions would round to 1e-9 m)
+    fs = flight_state(kin._replace(r_W=kin.r_W + origin, v_W=kin.v_W + v0), model.aero, params)
+    F, T = body_loads(kin, model.aero, params, fs)
+    return Loads(F, T, np.sum(F * kin.v_W, axis=-1) + np.sum(T * kin.w_W, axis=-1), {})
 
 
 # the kernel's form, ``fused_loads``, is in core.fused.aero (it reads this module's table axes)

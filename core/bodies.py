@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from core import quaternion as quat
+from core.vector import cross
 
 POS, VEL, QUAT, RATE = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13)
 STATE_SIZE = 13
@@ -70,7 +71,7 @@ def points(kin: Kinematics, body: np.ndarray, p_stack: np.ndarray, cg: np.ndarra
     arm_B = p_stack - cg[:, body]
     arm_W = rotate_fixed(kin.R_WB, body, arm_B)
     p_W = kin.r_W[:, body] + arm_W
-    v_W = kin.v_W[:, body] + np.cross(kin.w_W[:, body], arm_W)
+    v_W = kin.v_W[:, body] + cross(kin.w_W[:, body], arm_W)
     return Points(p_W, v_W, arm_W)
 
 
@@ -91,6 +92,30 @@ def scatter(inc: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.matmul(inc.T, x)
 
 
+def inertial(y: np.ndarray, t: np.ndarray, origin: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """States ``(B, N, 13)`` of the engines' frame made inertial.
+
+    The engines integrate positions relative to a point ``origin (B, 3) + velocity (B, 3) t`` and
+    velocities relative to ``velocity``, the stack's initial velocity; after every step the origin
+    moves to the bodies' centre of mass (``recentre``). In orbit an absolute position of 1e7 m
+    rounds to 2e-9 m, and a weld's drift was that rounding (issue 12); relative to the stack the
+    positions stay metres. The rounding of the origin itself is common to every body: it moves
+    no body relative to another, and gravity and aerodynamics, evaluated at the absolute
+    position, vary over it by 1e-15 of themselves."""
+    out = y.copy()
+    out[..., POS] += (origin + velocity * t[:, None])[:, None]
+    out[..., VEL] += velocity[:, None]
+    return out
+
+
+def recentre(y: np.ndarray, origin: np.ndarray, mass: np.ndarray) -> None:
+    """Move the origin ``(B, 3)`` of states ``y (B, N, 13)`` to their centre of mass, in place: a
+    translation of the positions only, which changes no derivative, load or event."""
+    X = np.einsum("bn,bni->bi", mass, y[..., POS]) / mass.sum(axis=-1, keepdims=True)
+    origin += X
+    y[..., POS] -= X[:, None]
+
+
 def initial_state(
     cg: np.ndarray, position: np.ndarray, velocity: np.ndarray, q_stack: np.ndarray,
     w_stack: np.ndarray,
@@ -106,7 +131,7 @@ def initial_state(
     w_W = np.einsum("bij,bj->bi", R, w_stack)
     y = np.empty((B, N, STATE_SIZE))
     y[..., POS] = position[:, None, :] + arm_W
-    y[..., VEL] = velocity[:, None, :] + np.cross(w_W[:, None, :], arm_W)
+    y[..., VEL] = velocity[:, None, :] + cross(w_W[:, None, :], arm_W)
     y[..., QUAT] = q_stack[:, None, :]
     y[..., RATE] = w_stack[:, None, :]
     return y

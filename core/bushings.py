@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from core import quaternion as quat
+from core import vector
 from core.bodies import Kinematics, points
 from core.fused import header
 from core.fused.cache import njit
@@ -59,7 +60,7 @@ def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
     w_A = kin.w_W[:, a]
     gap_A = to_A(pb.p_W - pa.p_W)
     # rate of the deflection seen in A's frame (A rotates under it)
-    gapdot_A = to_A(pb.v_W - pa.v_W - np.cross(w_A, pb.p_W - pa.p_W))
+    gapdot_A = to_A(pb.v_W - pa.v_W - vector.cross(w_A, pb.p_W - pa.p_W))
     theta = quat.rotation_vector(quat.multiply(quat.conjugate(kin.q_WB[:, a]), kin.q_WB[:, b]))
     w_rel_A = to_A(kin.w_W[:, b] - w_A)
     K, C = params["bushing_stiffness"], params["bushing_damping"]

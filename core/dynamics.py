@@ -13,6 +13,7 @@ from core.joints import rows as joint_rows
 from core.joints import static_row_mask
 from core.model import Model
 from core.power import Ledger, rate_power
+from core.vector import cross
 
 # the force elements, each a module with ``loads`` and the kernel's ``fused_loads`` (README, "The
 # element contract"); core.fused.forces.applied calls the kernel's in the same order
@@ -28,6 +29,7 @@ class Mode(NamedTuple):
     bushing_engaged: np.ndarray   # (B, U) bool
     thruster_start: np.ndarray    # (B, T) s, inf while unknown
     thruster_on: np.ndarray       # (B, T) bool, set when the start time is reached
+    frame: np.ndarray             # (B, 3) m, origin of the engines' positions at t = 0 (core.bodies.inertial)
 
     def take(self, idx: np.ndarray) -> Mode:
         return Mode(*(m[idx] for m in self))
@@ -80,7 +82,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     # Newton-Euler, inertial frame; the gyroscopic torque w x I w is formed in body axes
     R = kin.R_WB
     inv_I_W = R @ params["body_inv_inertia"] @ np.swapaxes(R, -1, -2)
-    gyro_B = -np.cross(kin.w_B, np.einsum("bnij,bnj->bni", params["body_inertia"], kin.w_B))
+    gyro_B = -cross(kin.w_B, np.einsum("bnij,bnj->bni", params["body_inertia"], kin.w_B))
     gyro = np.einsum("bnij,bnj->bni", R, gyro_B)
     du = np.empty((B, N, 6))
     du[..., :3] = F / mass[..., None]
@@ -89,7 +91,7 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
     engaged = model.n_joint > 0 and bool(mode.joint_engaged.any())
     if engaged:     # the accelerations' power before the solve adds the constraint loads'
         inertia = params["body_inertia"]
-        v_rel = kin.v_W - params["stack_velocity"][:, None]      # the balance's frame (core.power)
+        v_rel = kin.v_W      # the engines' frame is the balance's (core.power)
         before = rate_power(v_rel, kin.w_B, du[..., :3], np.einsum("bnji,bnj->bni", R, du[..., 3:]), mass, inertia)
     aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, want_aux)
 

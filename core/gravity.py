@@ -15,7 +15,7 @@ from core.bodies import Kinematics
 from core.fused import header
 from core.fused.cache import njit
 from core.fused.kin import N_BODY, P_MASS, W_F
-from core.fused.power import add_power, velocity
+from core.fused.power import add_power, inertial_position, velocity
 from core.fused.vec import SMALL, add_to, at, dot, scale
 from core.loads import Loads
 
@@ -70,15 +70,15 @@ def fused_acceleration(p, st, r):
 
 def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
     """Every body's weight at its CG ``(B, N, 3)``, no torque, and its power ``(B, N)``."""
-    F = params["body_mass"][..., None] * acceleration(model.gravity, kin.r_W, params)
-    v_rel = kin.v_W - params["stack_velocity"][:, None]
-    return Loads(F, np.zeros_like(F), np.sum(F * v_rel, axis=-1), {})
+    origin = mode.frame + params["stack_velocity"] * t[:, None]      # core.bodies.inertial
+    F = params["body_mass"][..., None] * acceleration(model.gravity, kin.r_W + origin[:, None], params)
+    return Loads(F, np.zeros_like(F), np.sum(F * kin.v_W, axis=-1), {})
 
 
 @njit(**SMALL)
 def fused_loads(t, y, p, st, w, m, aux):
     """Every body's weight into ``w[W_F]``, and its power."""
     for n in range(st[N_BODY]):
-        f = scale(p[st[P_MASS] + n], fused_acceleration(p, st, (y[n, 0], y[n, 1], y[n, 2])))
+        f = scale(p[st[P_MASS] + n], fused_acceleration(p, st, inertial_position(y, p, st, m, n, t)))
         add_to(w, st[W_F] + 3 * n, f)
-        add_power(st, aux, dot(f, velocity(y, p, st, n)))
+        add_power(st, aux, dot(f, velocity(y, n)))

@@ -22,6 +22,7 @@ import numpy as np
 
 from core.bodies import Kinematics, points
 from core.model import Model
+from core.vector import cross
 
 
 class Rows(NamedTuple):
@@ -64,32 +65,32 @@ def rows(kin: Kinematics, model: Model, params: dict) -> Rows:
 
     # translational rows, e = E_A
     e = E_A
-    wA_e = np.cross(wA, e)
+    wA_e = cross(wA, e)
     g_t = np.sum(e * d, axis=-1)
     gdot_t = np.sum(e * delta, axis=-1) + np.sum(wA_e * d, axis=-1)
-    centripetal = np.cross(wB, np.cross(wB, rhoB)) - np.cross(wA, np.cross(wA, pa.arm_W[:, :, None, :]))
+    centripetal = cross(wB, cross(wB, rhoB)) - cross(wA, cross(wA, pa.arm_W[:, :, None, :]))
     bias_t = (2.0 * np.sum(wA_e * delta, axis=-1) + np.sum(e * centripetal, axis=-1)
-              + np.sum(np.cross(wA, wA_e) * d, axis=-1))
+              + np.sum(cross(wA, wA_e) * d, axis=-1))
 
     # rotational rows, a_i fixed in A and b_j fixed in B
     ia = model.joint_rot_rows[None, :, :, 0, None]
     ib = model.joint_rot_rows[None, :, :, 1, None]
     ai = np.take_along_axis(E_A, ia, axis=2)
     bj = np.take_along_axis(E_B, ib, axis=2)
-    n = np.cross(bj, ai)
+    n = cross(bj, ai)
     g_r = np.sum(ai * bj, axis=-1)
     w_rel = wB - wA
     gdot_r = np.sum(w_rel * n, axis=-1)
-    ndot = np.cross(np.cross(wB, bj), ai) + np.cross(bj, np.cross(wA, ai))
+    ndot = cross(cross(wB, bj), ai) + cross(bj, cross(wA, ai))
     bias_r = np.sum(w_rel * ndot, axis=-1)
 
     B, L = loc.shape[:2]
     J_A = np.zeros((B, L, 6, 6))
     J_B = np.zeros((B, L, 6, 6))
     J_B[:, :, :3, :3] = e
-    J_B[:, :, :3, 3:] = np.cross(rhoB, e)
+    J_B[:, :, :3, 3:] = cross(rhoB, e)
     J_A[:, :, :3, :3] = -e
-    J_A[:, :, :3, 3:] = -np.cross(rhoA_d, e)
+    J_A[:, :, :3, 3:] = -cross(rhoA_d, e)
     J_B[:, :, 3:, 3:] = n
     J_A[:, :, 3:, 3:] = -n
 

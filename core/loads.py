@@ -7,6 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from core.bodies import Kinematics, incidence, scatter
+from core.vector import cross
 
 
 class Loads(NamedTuple):
@@ -28,8 +29,8 @@ def pair_loads(
     body forces and torques about each CG, ``(B, N, 3)`` each, inertial frame.
     """
     n = kin.r_W.shape[1]
-    ta = np.cross(p_W - kin.r_W[:, body_a], f_W)
-    tb = np.cross(p_W - kin.r_W[:, body_b], f_W)
+    ta = cross(p_W - kin.r_W[:, body_a], f_W)
+    tb = cross(p_W - kin.r_W[:, body_b], f_W)
     if m_W is not None:
         ta = ta + m_W
         tb = tb + m_W
@@ -42,4 +43,4 @@ def body_loads(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Force ``f_W (B, E, 3)`` at ``p_W`` on one body each: body forces and CG torques."""
     inc = incidence(body, kin.r_W.shape[1])
-    return scatter(inc, f_W), scatter(inc, np.cross(p_W - kin.r_W[:, body], f_W))
+    return scatter(inc, f_W), scatter(inc, cross(p_W - kin.r_W[:, body], f_W))

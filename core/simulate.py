@@ -17,7 +17,7 @@ import numpy as np
 
 from core import clearance, events, fused, integrator, thrusters
 from core import quaternion as quat
-from core.bodies import QUAT, initial_state, kinematics
+from core.bodies import QUAT, inertial, initial_state, kinematics, recentre
 from core.dynamics import Aux, Mode, point_separation, rhs
 from core.model import Model, Params
 from core.power import QUADRATURES, kinetic_energy
@@ -78,7 +78,8 @@ class _Run:
         self.lay = events.layout(model, params)
         self.tol = 1e-9 * model.dt
         self.t = np.zeros(B)
-        self.y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
+        # the engines' frame moves with the stack's initial velocity (core.bodies.inertial)
+        self.y = initial_state(params["body_cg"], np.zeros((B, 3)), np.zeros((B, 3)),
                                params["stack_quaternion"], params["stack_rate"])
         L, U = model.n_joint, len(model.bushing_names)
         law0 = params["spring_preload"]
@@ -89,7 +90,9 @@ class _Run:
             bushing_engaged=params["bushing_enabled"].copy(),
             thruster_start=np.where(model.thruster_after_joint < 0, params["thruster_start_at"], np.inf),
             thruster_on=np.zeros((B, len(model.thruster_names)), bool),
+            frame=params["stack_position"].copy(),
         )
+        self.frame = self.mode.frame         # the kernel's running copy of it (core.fused.RUNNING)
         self.status = np.full(B, OK)
         self.error: list = [None] * B
         self.redundant = np.zeros(B, bool)
@@ -103,7 +106,7 @@ class _Run:
         self.drift = np.zeros((B, L + U))
         self.drift_rot = np.zeros((B, L + U))
         self.work = np.zeros((B, QUADRATURES))
-        self.ke0 = kinetic_energy(self.y, params["body_mass"], params["body_inertia"], params["stack_velocity"])
+        self.ke0 = kinetic_energy(self.y, params["body_mass"], params["body_inertia"])
         self.next_hist = np.zeros(B)
         self.hist_mask = np.zeros(B, bool)
         self.hist_mask[history_samples] = True
@@ -174,6 +177,17 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | Sequenc
     return _result(run)
 
 
+def _recentre(run: _Run, idx: np.ndarray) -> None:
+    """``core.bodies.recentre`` for the samples ``idx`` after a quiet step (no event fired, no
+    action ran). After an event the next step starts from the located state itself: a translation
+    changes its positions by rounding, and an event column left at 1e-16 by the root finder would
+    change sign and fire again."""
+    if len(idx):
+        y, frame = run.y[idx], run.mode.frame[idx]
+        recentre(y, frame, run.params["body_mass"][idx])
+        run.y[idx], run.mode.frame[idx] = y, frame
+
+
 def _integrate(run: _Run) -> None:
     """The numpy stepping loop: every sample of ``run`` in lock-step, masked as they finish."""
     model, params = run.model, run.params
@@ -231,6 +245,7 @@ def _integrate(run: _Run) -> None:
             kg[changed], evg[changed] = kc, evc
             aux_g = _put_aux(aux_g, changed, auxc)
         k[gi], ev[gi], q[gi] = kg, evg, aux_g.power
+        _recentre(run, gi[~changed])
         _record(run, gi, aux_g)
         active[idx[bad]] = False
         active[gi] = run.t[gi] < model.t_end - run.tol
@@ -407,7 +422,7 @@ def _record(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     rows = gi[sel]
     h.sample.append(rows)
     h.t.append(t[sel])
-    h.y.append(run.y[rows].copy())
+    h.y.append(inertial(run.y[rows], t[sel], run.mode.frame[rows], run.params["stack_velocity"][rows]))
     h.joint_force.append(np.concatenate((aux.joint_force, aux.bushing_force), axis=1)[sel])
     h.joint_moment.append(np.concatenate((aux.joint_moment, aux.bushing_moment), axis=1)[sel])
     if run.model.clearance.n_pair:
@@ -428,7 +443,7 @@ def _result(run: _Run) -> Result:
     warnings = [["redundant constraints: joint loads are the minimum-norm split"] if r else []
                 for r in run.redundant]
     failed = run.status == FAILED
-    ke = kinetic_energy(run.y, params["body_mass"], params["body_inertia"], params["stack_velocity"])
+    ke = kinetic_energy(run.y, params["body_mass"], params["body_inertia"])
     error = ke - run.ke0 - run.work[:, 0]
     # below the rounding of the kinetic energy itself no change can be measured: a sample on
     # which nothing works (a stack at 1.8 km/s, the bodies held still) is not a 0/0
@@ -443,6 +458,7 @@ def _result(run: _Run) -> Result:
         joint_release_time=run.release, joint_drift_max=nan_if_failed(run.drift),
         joint_rotation_drift_max=nan_if_failed(run.drift_rot),
         separation_distance_end=nan_if_failed(sep), separation_velocity_end=nan_if_failed(rate),
-        relative_angle_end=nan_if_failed(rel), y_end=run.y, t_end=run.t, steps=run.steps,
+        relative_angle_end=nan_if_failed(rel),
+        y_end=inertial(run.y, run.t, run.mode.frame, params["stack_velocity"]), t_end=run.t, steps=run.steps,
         energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel), history=run.history,
     )

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from core import vector
 from core.bodies import Kinematics, body_axes, points
 from core.fused import header
 from core.fused.cache import njit
@@ -54,7 +55,7 @@ def axial(kin: Kinematics, body_a: np.ndarray, body_b: np.ndarray, attach: np.nd
     d_W = body_axes(kin, body_a, direction)
     gap = pb.p_W - pa.p_W
     s = np.sum(d_W * gap, axis=-1)
-    sdot = (np.sum(np.cross(kin.w_W[:, body_a], d_W) * gap, axis=-1)
+    sdot = (np.sum(vector.cross(kin.w_W[:, body_a], d_W) * gap, axis=-1)
             + np.sum(d_W * (pb.v_W - pa.v_W), axis=-1))
     return Axial(s, sdot, pb.p_W, d_W)
 

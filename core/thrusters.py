@@ -15,7 +15,7 @@ from core.bodies import Kinematics, body_axes, points
 from core.fused import header
 from core.fused.cache import njit
 from core.fused.kin import W_R, body_load, point
-from core.fused.power import add_power, point_velocity
+from core.fused.power import add_power
 from core.fused.vec import SMALL, at, dot, interp, mul, scale
 from core.loads import Loads, body_loads
 from core.tables import interp as table
@@ -48,8 +48,7 @@ def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
     thrust = np.where(on, table(tau, params["thruster_time"], params["thruster_force"]), 0.0)
     p = points(kin, body, params["thruster_point"], params["body_cg"])
     f_W = thrust[..., None] * body_axes(kin, body, params["thruster_direction"])
-    v0 = params["stack_velocity"]
-    return Loads(*body_loads(kin, body, p.p_W, f_W), np.sum(f_W * (p.v_W - v0[:, None]), axis=-1), {})
+    return Loads(*body_loads(kin, body, p.p_W, f_W), np.sum(f_W * p.v_W, axis=-1), {})
 
 
 @njit(**SMALL)
@@ -64,7 +63,7 @@ def fused_loads(t, y, p, st, w, m, aux):
                       mul(w, st[W_R] + 9 * n, at(p, st[P_T_DIR] + 3 * e)))
             _, v, arm = point(y, p, st, w, n, at(p, st[P_T_POINT] + 3 * e))
             body_load(y, st, w, n, arm, f)
-            add_power(st, aux, dot(f, point_velocity(p, st, v)))
+            add_power(st, aux, dot(f, v))
 
 
 def burning(t: np.ndarray, params: dict, start: np.ndarray, started: np.ndarray) -> np.ndarray:

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import copy
+import math
+import socket
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -157,3 +161,107 @@ def mixed(spring: dict | None, pusher: str | None, bushing: bool, thruster: str 
                        "thrust": {"time": [0.0, 0.01, 0.05, 0.06], "force": [0.0, 2.0e4, 2.0e4, 0.0]}})
     doc["forces"] = forces
     return doc
+
+
+# shared by the process tests (workers, api, install)
+BIN = Path(sys.executable).parent
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+# documents shared by the engine, scenario and api tests
+WELD = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld"}
+
+
+def thruster(name, point, direction, force, on="b", start=0.0):
+    return {"name": name, "type": "thruster", "body": on, "point": point, "direction": direction,
+            "thrust": {"time": [0.0, 10.0], "force": [force, force]}, "start": {"at": start}}
+
+
+def bushing(release: dict | None = None, name: str = "bu", location=(0.0, 0.0, 0.0),
+            stiffness=(1.0e5, 1.0e5, 1.0e5, 2e5, 2e5, 2e5), damping=(0.0,) * 6) -> dict:
+    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": list(location),
+            "stiffness": list(stiffness), "damping": list(damping)}
+    return item if release is None else dict(item, release=release)
+
+
+FREEDOM_CASES = {
+    # type / extra fields: (free translation axes, free rotation axes) in the joint frame
+    "weld": ({}, [], []),
+    "ball": ({}, [], [0, 1, 2]),
+    "hinge": ({"axis": [1, 0, 0]}, [], [0]),
+    "slider": ({"axis": [1, 0, 0]}, [0], []),
+    "cylindrical": ({"axis": [1, 0, 0]}, [0], [0]),
+    "custom": ({"free": {"translation": ["y"], "rotation": ["z"]}}, [1], [2]),
+}
+
+
+def one_body(free=None, interaction=None, velocity=(0.0, 0.0, 0.0), attitude=None, rate=(0.0, 0.0, 0.0),
+             atmosphere=None, t_end=0.1, history_every=1, second=False):
+    doc = two_bodies(t_end=t_end, history_every=history_every)
+    body = doc["bodies"][1]
+    body["aero"] = {"reference": {"area": 1.5, "length": 2.0, "moment_point": [1.5, 0.0, 0.0]}}
+    if free is not None:
+        body["aero"]["free"] = free
+    if interaction is not None:
+        body["aero"]["interaction"] = interaction
+    if not second:
+        doc["bodies"] = [body]
+    doc["stack"] = {"position": [0, 0, 0], "velocity": list(velocity),
+                    "attitude": attitude or {"quaternion": [1, 0, 0, 0]}, "angular_velocity": list(rate)}
+    doc["environment"] = {"gravity": {"model": "none"},
+                          "atmosphere": atmosphere or {"model": "constant", "density": 0.05, "speed_of_sound": 300.0}}
+    return doc
+
+
+BASE = two_bodies(
+    [{"name": "j", "bodies": ["a", "b"], "location": [0, 0, 0], "type": "weld", "release": {"at": 0.01}}],
+    [{"name": "s", "type": "spring", "bodies": ["a", "b"], "attach": [0, 0.5, 0], "direction": [1, 0, 0],
+      "preload": 100.0, "stiffness": 1000.0, "stroke": 0.1}],
+    clearance=[], dispersions=[{"target": "bodies.b.mass", "distribution": "normal", "sigma": 1.0}],
+)
+BASE["bodies"][0]["geometry"] = [{"name": "skirt", "type": "tube", "a": [-1, 0, 0], "b": [0, 0, 0], "radius": 1.0}]
+BASE["bodies"][1]["geometry"] = [{"name": "ring", "type": "ring", "center": [-0.5, 0, 0], "axis": [1, 0, 0],
+                                  "radius": 0.5, "count": 8}]
+BASE["clearance"] = [{"name": "pair", "between": ["b.ring", "a.skirt"]}]
+
+
+# the rejections of SPEC 10, each (label, mutation, field path, message text)
+CASES = [
+    ("unknown field", lambda d: d["bodies"][0].update(colour="red"), "bodies[0].colour", "unknown field"),
+    ("wrong type", lambda d: d["bodies"][1].update(mass="heavy"), "bodies[1].mass", "number"),
+    ("non-finite", lambda d: d["bodies"][1].update(mass=math.inf), "bodies[1].mass", "finite"),
+    ("non-positive mass", lambda d: d["bodies"][1].update(mass=0.0), "bodies[1].mass", "greater than 0"),
+    ("inertia not PD", lambda d: d["bodies"][0].update(inertia=[1, 1, 1, 2, 0, 0]), "bodies[0].inertia",
+     "positive definite"),
+    ("triangle", lambda d: d["bodies"][0].update(inertia=[10, 1, 1, 0, 0, 0]), "bodies[0].inertia", "triangle"),
+    ("unresolved body", lambda d: d["joints"][0].update(bodies=["a", "c"]), "joints[0].bodies[1]", "unknown body 'c'"),
+    ("duplicate", lambda d: d["bodies"][1].update(name="a"), "bodies[1].name", "duplicate name"),
+    ("zero axis", lambda d: d["joints"][0].update(type="hinge", axis=[0, 0, 0]), "joints[0].axis", "non-zero"),
+    ("table order", lambda d: d["forces"].append(
+        {"name": "p", "type": "pusher", "bodies": ["a", "b"], "attach": [0, 0, 0], "direction": [1, 0, 0],
+         "stroke": 0.3, "force_vs_extension": {"extension": [0, 0.2, 0.1], "force": [1, 2, 3]}}),
+     "forces[1].force_vs_extension.extension", "strictly increasing"),
+    ("table shape", lambda d: d["forces"].append(
+        {"name": "p", "type": "pusher", "bodies": ["a", "b"], "attach": [0, 0, 0], "direction": [1, 0, 0],
+         "stroke": 0.3, "force_vs_extension": {"extension": [0, 0.1], "force": [1, 2, 3]}}),
+     "forces[1].force_vs_extension", "same"),
+    ("dispersion path", lambda d: d["dispersions"].append(
+        {"target": "bodies.b.masss", "distribution": "normal", "sigma": 1.0}), "dispersions[1].target",
+     "bodies.b.mass"),
+    ("dispersion not numeric", lambda d: d["dispersions"].append(
+        {"target": "forces.s.enabled", "distribution": "normal", "sigma": 1.0}), "dispersions[1].target", "boolean"),
+    ("rho", lambda d: d.update(correlations=[{"targets": ["bodies.b.mass", "bodies.b.mass"], "rho": 1.0}]),
+     "correlations[0].rho", "< 1"),
+    ("dt", lambda d: d["simulation"].update(dt=0.0), "simulation.dt", "greater than 0"),
+    ("clearance ref", lambda d: d["clearance"][0].update(between=["b.nozzle", "a.skirt"]),
+     "clearance[0].between[0]", "unknown geometry item 'nozzle'"),
+    ("thruster ref", lambda d: d["forces"].append(
+        {"name": "t", "type": "thruster", "body": "b", "point": [0, 0, 0], "direction": [1, 0, 0],
+         "thrust": {"time": [0, 1], "force": [1, 1]}, "start": {"after_release_of": "nope"}}),
+     "forces[1].start.after_release_of", "unknown joint"),
+]

@@ -175,7 +175,9 @@ def free_port() -> int:
 def test_service_path_from_the_install(installed):
     """serve, submit and wait, download, and a table read back, all from the installed commands."""
     installed.run("jettison", "examples", "--out", "ex")
-    doc = yaml.safe_load((installed.home / "ex" / "payload_kickoff.yaml").read_text())
+    # stage_skirt, not payload_kickoff: the campaign reruns a sample on the numpy path for its
+    # histories, and payload_kickoff's 10 s weld hold takes minutes there
+    doc = yaml.safe_load((installed.home / "ex" / "stage_skirt.yaml").read_text())
     doc["sampling"] = {**doc.get("sampling", {}), "samples": 40, "seed": 3}
     scenario = installed.home / "small.yaml"
     scenario.write_text(yaml.safe_dump(doc))

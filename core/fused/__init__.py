@@ -16,7 +16,8 @@ from core.model import Model, Params
 __all__ = ["RUNNING", "cache_dir", "integrate"]
 
 # the running arrays of core.simulate that the kernel reads and writes, in stepper.Out's order
-RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift", "drift_rot", "work")
+RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift", "drift_rot", "work",
+           "frame")
 
 
 # samples per parameter block: the block of 1e5 samples was 290 MB, built in 2 s (4 % of the run,

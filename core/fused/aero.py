@@ -15,7 +15,7 @@ from core.atmosphere import _H, _L, _P, _T, G0, GAMMA, R0, R_AIR
 from core.fused import header
 from core.fused.cache import njit
 from core.fused.kin import N_BODY, P_CG, W_F, W_R, W_T, W_WW
-from core.fused.power import add_power, velocity
+from core.fused.power import add_power, inertial_position, inertial_velocity, velocity
 from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_quaternion, sub
 
 DEG = 180.0 / math.pi
@@ -108,12 +108,12 @@ def us1976(z):
 
 
 @njit(**SMALL)
-def flight_state(y, p, st, w, n):
+def flight_state(t, y, p, st, w, m, n):
     """Mach, alpha and beta (deg) and dynamic pressure of body n into ``w[W_FS + 4 n]``."""
-    v_B = mul_t(w, st[W_R] + 9 * n, (y[n, 3], y[n, 4], y[n, 5]))
+    v_B = mul_t(w, st[W_R] + 9 * n, inertial_velocity(y, p, st, n))
     speed = norm(v_B)
     if st[ATM] == 2:
-        r = (y[n, 0], y[n, 1], y[n, 2])
+        r = inertial_position(y, p, st, m, n, t)
         alt = norm(r) - p[st[P_AE_RE]] if st[RADIAL] else p[st[P_AE_ALT0]] + dot(r, at(p, st[P_AE_UP]))
         rho, a = us1976(alt)
     else:
@@ -178,12 +178,12 @@ def table(st, w, t, body, pose, out):
 
 
 @njit(**JIT)
-def loads(y, p, st, w, aux):
+def loads(t, y, p, st, w, m, aux):
     """Aerodynamic forces and torques of every aero body into ``w[W_F]``, ``w[W_T]``
     (``core.aero.loads``), and each body's power ``F . v + T . w`` into ``aux``."""
     C, tmp = st[W_AC], st[W_AC] + 6
     for n in range(st[N_BODY]):
-        flight_state(y, p, st, w, n)
+        flight_state(t, y, p, st, w, m, n)
     nopose = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(st[N_AERO]):
         n = st[st[S_AE_BODY] + k]
@@ -212,11 +212,11 @@ def loads(y, p, st, w, aux):
         t_W = mul(w, r, (qSL * w[C + 3] + m_B[0], qSL * w[C + 4] + m_B[1], qSL * w[C + 5] + m_B[2]))
         add_to(w, st[W_F] + 3 * n, f_W)
         add_to(w, st[W_T] + 3 * n, t_W)
-        add_power(st, aux, dot(f_W, velocity(y, p, st, n)) + dot(t_W, at(w, st[W_WW] + 3 * n)))
+        add_power(st, aux, dot(f_W, velocity(y, n)) + dot(t_W, at(w, st[W_WW] + 3 * n)))
 
 
 @njit(**SMALL)
 def fused_loads(t, y, p, st, w, m, aux):
     """The element contract's kernel form (``core.aero.loads``)."""
     if st[N_AERO]:
-        loads(y, p, st, w, aux)
+        loads(t, y, p, st, w, m, aux)

@@ -48,7 +48,7 @@ from core.fused.constraints import (
 from core.fused.distance import N_PAIR
 from core.fused.kin import N_BODY
 from core.fused.layout import C_DT, C_FREE_DT, C_HISTORY_DT, C_T_END, C_TOL, N_A, N_EVENT, N_M, P_CONST, S_KINK
-from core.fused.power import A_POW
+from core.fused.power import A_POW, M_FRAME, P_X0, recentre
 from core.fused.vec import ALLOCATING, JIT, SMALL
 from core.pushers import E_PU_CONTACT, K_PUSHER, M_PU_CONTACT, N_PUSHER, P_PU_ON, P_PU_TKINK
 from core.springs import E_SP_CONTACT, M_SP_CONTACT, N_SPRING, P_SP_ON, P_SP_PRELOAD
@@ -68,7 +68,7 @@ from core.thrusters import (
 )
 
 Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift",
-                         "drift_rot", "work"])
+                         "drift_rot", "work", "frame"])
 
 DONE, DEFER = 0, 2
 INF = math.inf
@@ -402,6 +402,8 @@ def initial_mode(p, st, m):
         m[st[M_BU_ENGAGED] + u] = p[st[P_BU_ON] + u]
     for e in range(st[N_THRUSTER]):
         m[st[M_T_START] + e] = p[st[P_T_START] + e] if st[st[S_T_AFTER] + e] < 0 else INF
+    for i in range(3):
+        m[st[M_FRAME] + i] = p[st[P_X0] + i]
 
 
 @njit(**JIT)
@@ -469,9 +471,13 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
         if changed:
             ok &= end_eval(t, y, k, p, st, w, m, a, ev)
             ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
+        else:       # after a quiet step only (core.simulate._recentre)
+            recentre(y, p, st, m)
         next_hist = next_history(t, next_hist, p, st)
     out.t[b] = t
     _copy2(out.y[b], y)
+    for i in range(3):
+        out.frame[b, i] = m[st[M_FRAME] + i]
     out.steps[b] = steps
     return DONE if ok else DEFER
 

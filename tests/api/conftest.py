@@ -8,7 +8,7 @@ import httpx
 import uvicorn
 
 from api.app import create_app
-from tests.workers.test_cluster import free_port
+from tests.helpers import free_port
 
 
 @contextmanager

@@ -18,8 +18,7 @@ import pytest
 from campaign.chunk import Plan, run_chunk
 from scenario.validation import validate
 from service.client import Client
-from tests.helpers import kickoff_campaign
-from tests.workers.test_cluster import BIN, cluster, free_port  # noqa: F401 - the cluster fixture
+from tests.helpers import BIN, free_port, kickoff_campaign
 
 TOKEN = "e2e-token"
 
@@ -40,7 +39,7 @@ def serve(data_dir, scheduler, port):
 
 
 @pytest.fixture
-def service(tmp_path, cluster):  # noqa: F811
+def service(tmp_path, cluster):
     addr, procs = cluster
     port = free_port()
     holder = {"proc": serve(tmp_path / "data", addr, port)}
@@ -98,9 +97,12 @@ def test_submit_poll_download_and_survive_a_worker_and_a_service_kill(tmp_path, 
     reference3 = run_chunk(Plan.of(validate(doc3)), 0, 600).samples
     cid3 = client.submit(doc3)["id"]
     wait_for_chunks(data_dir, cid3, 1)
-    assert len(chunk_files(data_dir, cid3)) < 12
+    at_kill = {p.name for p in chunk_files(data_dir, cid3)}
+    assert len(at_kill) < 12
     workers[1].send_signal(signal.SIGKILL)
+    assert workers[1].wait(30) == -signal.SIGKILL                      # the fault happened
     assert client.wait(cid3, every=0.2)["status"] == "succeeded"
+    assert at_kill < {p.name for p in chunk_files(data_dir, cid3)}     # chunks missing at the kill came after
     client.download(cid3, tmp_path / "dl3", tables=("samples",))
     assert pq.read_table(tmp_path / "dl3" / "samples.parquet").equals(reference3)
 

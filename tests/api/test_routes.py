@@ -12,8 +12,7 @@ from campaign.chunk import Plan, run_chunk
 from scenario.validation import validate
 from service.settings import Settings
 from tests.api.conftest import http, served
-from tests.helpers import kickoff_campaign
-from tests.scenario.test_validation import BASE, CASES
+from tests.helpers import BASE, CASES, kickoff_campaign
 
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

@@ -59,14 +59,17 @@ def test_sample_zero_is_nominal_and_bernoulli_flips_with_p():
 
 
 def test_gaussian_copula_gives_the_spearman_of_its_rho():
-    """For a Gaussian copula, Spearman's rho_s = (6 / pi) asin(rho / 2); n = 2e4 gives sd ~ 0.007."""
+    """For a Gaussian copula, Spearman's rho_s = (6 / pi) asin(rho / 2) = 0.582 at rho = 0.6. With
+    n = 1e5 its sd is (1 - rho_s^2) / sqrt(n) = 0.002, so 0.006 (3 sd) tells it from rho itself
+    (0.018 away), which a copula that correlated the values instead of the normal scores would give."""
     rho = 0.6
     design = _design([{"target": "bodies.b.mass", "distribution": "uniform", "low": -1, "high": 1},
                       {"target": "bodies.a.mass", "distribution": "lognormal", "sigma": 0.5}],
-                     correlations=[{"targets": ["bodies.b.mass", "bodies.a.mass"], "rho": rho}])
-    x = design.inputs(np.arange(1, 20001))
+                     correlations=[{"targets": ["bodies.b.mass", "bodies.a.mass"], "rho": rho}], samples=100001)
+    x = design.inputs(np.arange(1, 100001))
     rs = stats.spearmanr(x["bodies.b.mass"], x["bodies.a.mass"]).statistic
-    assert rs == pytest.approx(6 / np.pi * np.arcsin(rho / 2), abs=0.03)
+    assert rs == pytest.approx(6 / np.pi * np.arcsin(rho / 2), abs=0.006)
+    assert abs(rs - rho) > 0.012
     assert stats.kstest(x["bodies.b.mass"], stats.uniform(399.0, 2.0).cdf).pvalue > 0.01   # marginal kept
 
 

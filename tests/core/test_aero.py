@@ -8,12 +8,12 @@ from hypothesis import strategies as st
 
 from core import aero
 from core.atmosphere import us1976
-from core.bodies import initial_state, kinematics
+from core.bodies import inertial, initial_state, kinematics
 from core.dynamics import Mode, rhs
 from core.tables import grid_interp
 from scenario.compile import compile_scenario
 from scenario.validation import ScenarioError, validate
-from tests.helpers import history_states, run, two_bodies
+from tests.helpers import history_states, one_body, run
 
 # U.S. Standard Atmosphere 1976 (NOAA-S/T 76-1562), geometric altitude: T (K), p (Pa), rho (kg/m^3), a (m/s)
 STANDARD = [
@@ -58,24 +58,6 @@ def test_grid_interp_is_exact_on_multilinear_fields_and_clamps(c, seed):
     np.testing.assert_allclose(grid_interp(grids, values, out), grid_interp(grids, values, clamped), atol=1e-12)
 
 
-def one_body(free=None, interaction=None, velocity=(0.0, 0.0, 0.0), attitude=None, rate=(0.0, 0.0, 0.0),
-             atmosphere=None, t_end=0.1, history_every=1, second=False):
-    doc = two_bodies(t_end=t_end, history_every=history_every)
-    body = doc["bodies"][1]
-    body["aero"] = {"reference": {"area": 1.5, "length": 2.0, "moment_point": [1.5, 0.0, 0.0]}}
-    if free is not None:
-        body["aero"]["free"] = free
-    if interaction is not None:
-        body["aero"]["interaction"] = interaction
-    if not second:
-        doc["bodies"] = [body]
-    doc["stack"] = {"position": [0, 0, 0], "velocity": list(velocity),
-                    "attitude": attitude or {"quaternion": [1, 0, 0, 0]}, "angular_velocity": list(rate)}
-    doc["environment"] = {"gravity": {"model": "none"},
-                          "atmosphere": atmosphere or {"model": "constant", "density": 0.05, "speed_of_sound": 300.0}}
-    return doc
-
-
 def model_state(doc):
     model, params = compile_scenario(validate(doc), None, 1)
     y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
@@ -88,7 +70,7 @@ def mode_of(model, params):
     B = params.batch
     empty = np.zeros((B, 0), bool)
     return Mode(np.ones((B, model.n_joint), bool), params["spring_enabled"].copy(), params["pusher_enabled"].copy(),
-                params["bushing_enabled"].copy(), np.full((B, 0), np.inf), empty)
+                params["bushing_enabled"].copy(), np.full((B, 0), np.inf), empty, params["stack_position"].copy())
 
 
 def test_flight_state_against_hand_computation():
@@ -114,7 +96,8 @@ def test_constant_coefficients_give_the_closed_form_force_and_moment():
     doc = one_body(free={"axes": {"mach": [2.0]}, "coefficients": {k: [v] for k, v in coefs.items()}},
                    velocity=(600.0, 0.0, 0.0))
     model, params, y = model_state(doc)
-    dy, _, _ = rhs(np.zeros(1), y, mode_of(model, params), model, params, want_aux=False)
+    frame = inertial(y, np.zeros(1), -params["stack_position"], -params["stack_velocity"])   # the engines' frame
+    dy, _, _ = rhs(np.zeros(1), frame, mode_of(model, params), model, params, want_aux=False)
     q, S, L = 0.5 * 0.05 * 600.0**2, 1.5, 2.0
     F = q * S * np.array([-coefs["CA"], coefs["CY"], -coefs["CN"]])
     arm = np.array([1.5, 0.0, 0.0]) - np.array([1.2, 0.1, -0.05])

@@ -37,10 +37,11 @@ def model_with_everything():
 
 
 def random_states(model, params, rng):
-    """States ``(B, N, 13)`` near the stack's: B moved by centimetres and turned by a few degrees,
-    random rates; random modes (the thrusters started at random past times)."""
-    y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"],
-                      params["stack_quaternion"], params["stack_rate"])
+    """States ``(B, N, 13)`` near the stack's, in the engines' frame (``core.bodies.inertial``): the
+    bodies moved by centimetres and turned by a few degrees, random rates; random modes (the
+    thrusters started at random past times)."""
+    zero = np.zeros((B, 3))
+    y = initial_state(params["body_cg"], zero, zero, params["stack_quaternion"], params["stack_rate"])
     N = y.shape[1]
     y[:, :, 0:3] += rng.normal(0.0, 0.02, (B, N, 3))
     y[:, :, 3:6] += rng.normal(0.0, 2.0, (B, N, 3))
@@ -51,7 +52,8 @@ def random_states(model, params, rng):
     U, T = len(model.bushing_names), len(model.thruster_names)
     mode = Mode(joint_engaged=rng.random((B, L)) < 0.5, spring_contact=rng.random((B, S)) < 0.7,
                 pusher_contact=rng.random((B, P)) < 0.7, bushing_engaged=rng.random((B, U)) < 0.7,
-                thruster_start=rng.uniform(0.0, 0.05, (B, T)), thruster_on=rng.random((B, T)) < 0.7)
+                thruster_start=rng.uniform(0.0, 0.05, (B, T)), thruster_on=rng.random((B, T)) < 0.7,
+                frame=params["stack_position"] + rng.normal(0.0, 1.0, (B, 3)))
     return y, mode
 
 
@@ -122,21 +124,17 @@ def test_kernel_loads_are_the_numpy_loads_field_by_field(element, seed):
 # closed forms, numpy side (the test above ties the kernel to it)
 
 def rest(model, params):
-    """The stack at rest in its velocity's frame, its axes along the inertial ones (so stack-axis
+    """The stack at rest in the engines' frame, its axes along the inertial ones (so stack-axis
     directions are inertial directions in the closed forms)."""
     level = np.tile([1.0, 0.0, 0.0, 0.0], (B, 1))
-    y = initial_state(params["body_cg"], params["stack_position"], params["stack_velocity"], level,
-                      np.zeros((B, 3)))
-    y[..., 3:6] = params["stack_velocity"][:, None]
-    y[..., 10:13] = 0.0
-    return y
+    return initial_state(params["body_cg"], np.zeros((B, 3)), np.zeros((B, 3)), level, np.zeros((B, 3)))
 
 
 def all_on(model, params):
     L, S, P = model.n_joint, len(model.spring_names), len(model.pusher_names)
     U, T = len(model.bushing_names), len(model.thruster_names)
     return Mode(np.ones((B, L), bool), np.ones((B, S), bool), np.ones((B, P), bool), np.ones((B, U), bool),
-                np.zeros((B, T)), np.ones((B, T), bool))
+                np.zeros((B, T)), np.ones((B, T), bool), params["stack_position"].copy())
 
 
 def test_gravity_closed_forms():
@@ -194,7 +192,7 @@ def test_bushing_law_is_minus_stiffness_times_deflection():
     c, s_ = np.cos(theta), np.sin(theta)
     R = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
     loc, cg = params["bushing_location"][:, 0], params["body_cg"][:, b]
-    y[:, b, 0:3] = params["stack_position"] + loc + [0.0, g, 0.0] - (loc - cg) @ R.T
+    y[:, b, 0:3] = loc + [0.0, g, 0.0] - (loc - cg) @ R.T
     y[:, b, 6:10] = [np.cos(theta / 2), 0.0, 0.0, np.sin(theta / 2)]
     out = bushings.loads(kinematics(y), np.zeros(B), model, params, all_on(model, params))
     K = params["bushing_stiffness"][:, 0]
@@ -204,7 +202,7 @@ def test_bushing_law_is_minus_stiffness_times_deflection():
     np.testing.assert_allclose(out.aux["bushing_moment"][:, 0], K[:, 5] * theta, rtol=1e-9)
     np.testing.assert_allclose(out.force[:, b], np.stack((0 * g * K[:, 1], -K[:, 1] * g, 0 * K[:, 1]), -1),
                                atol=1e-9 * K[:, 1].max() * g)
-    arm = loc + [0.0, g, 0.0] - y[:, b, 0:3] + params["stack_position"]
+    arm = loc + [0.0, g, 0.0] - y[:, b, 0:3]
     torque = np.cross(arm, out.force[:, b]) + np.stack((0 * K[:, 5], 0 * K[:, 5], -K[:, 5] * theta), -1)
     np.testing.assert_allclose(out.torque[:, b], torque, rtol=1e-9, atol=1e-9 * K[:, 5].max() * theta)
 

@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 from campaign.sampling import Design
+from core.bodies import inertial
 from core.simulate import simulate
 from jettison import examples
 from scenario.compile import compile_scenario
 from scenario.validation import load, validate
-from tests.core.test_physics import FREEDOM_CASES, WELD, bushing, thruster
-from tests.helpers import two_bodies
+from tests.helpers import FREEDOM_CASES, WELD, bushing, thruster, two_bodies
 
 FIELDS = ("y_end", "t_end", "clearance_min", "clearance_min_time", "joint_force_max", "joint_moment_max",
           "joint_release_time", "joint_drift_max", "separation_distance_end", "separation_velocity_end",
@@ -50,18 +50,14 @@ def both(model, params, history=(), handed_back=()):
     return fast, simulate(model, params, history, engine="numpy")
 
 
-def assert_same(fast, ref, noise: dict[str, float] | None = None):
-    """Same statuses, messages and step counts, and every field to 1e-9; a field named in
-    ``noise`` is rounding noise of the state (see the orbit example) and held to its bound only."""
+def assert_same(fast, ref):
+    """Same statuses, messages and step counts, and every field to 1e-9."""
     assert fast.status.tolist() == ref.status.tolist()
     assert fast.error == ref.error
     assert fast.warnings == ref.warnings
     np.testing.assert_array_equal(fast.steps, ref.steps)
     for name in FIELDS:
         a, b = getattr(fast, name), getattr(ref, name)
-        if noise and name in noise:
-            assert np.nanmax(a) < noise[name] and np.nanmax(b) < noise[name], name
-            continue
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True, err_msg=name)
 
 
@@ -82,14 +78,11 @@ def test_examples_with_their_dispersions(name):
                        "simulation": {**sc.simulation.model_dump(mode="json", exclude_none=True), "t_end": t_end}})
     drawn = {**Design.of(sc).inputs(np.arange(n)), **{k: np.full(n, v) for k, v in release.items()}}
     model, params = compile_scenario(sc, drawn, n)
-    # In orbit the states are ECI positions of 1.1e7 m (one rounding unit 1.9e-9 m), so a weld's
-    # drift under Baumgarte is the rounding of the two engines' different operation orders: it
-    # cannot agree to 1e-9 m until positions are kept relative to the stack (issue 12, part 4).
-    # Bound: 200 s of 1 ms steps, a random walk of ulps, sqrt(2e5) * 1.9e-9 = 8.5e-7 m. The weld
-    # holds for the whole run, so the joint points' separation at t_end is that drift too.
-    noise = ({"joint_drift_max": 8.5e-7, "separation_distance_end": 8.5e-7} if name == "composite_orbit"
-             else None)
-    assert_same(*both(model, params), noise)
+    # composite_orbit's positions are kept relative to a reference moving with the stack
+    # (core.bodies.inertial): in ECI, one rounding unit at 1.1e7 m was 1.9e-9 m, and the weld's
+    # drift was the rounding of the engines' operation orders (issue 12, part 4); now every
+    # metric agrees to 1e-9, the drift included
+    assert_same(*both(model, params))
 
 
 def two(joints, forces, **kw):
@@ -195,7 +188,8 @@ def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
     deferred = core.fused.integrate(model, params, rows, {name: getattr(run, name) for name in core.fused.RUNNING})
     assert deferred.tolist() == []
     np.testing.assert_array_equal(run.steps[rows], ref.steps[rows])
-    np.testing.assert_allclose(run.y[rows], ref.y_end[rows], rtol=1e-9, atol=1e-9)
+    y = inertial(run.y[rows], run.t[rows], run.frame[rows], params["stack_velocity"][rows])   # the engines' frame
+    np.testing.assert_allclose(y, ref.y_end[rows], rtol=1e-9, atol=1e-9)
     assert (run.steps[[1, 4, 5]] == 0).all()          # samples not asked for are untouched
     assert_same(simulate(model, params, history_samples=[1, 4], engine="numba"), ref)
 

@@ -9,14 +9,7 @@ import numpy as np
 import pytest
 
 from core import quaternion as quat
-from tests.helpers import energy, history_states, momenta, run, two_bodies
-
-WELD = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld"}
-
-
-def thruster(name, point, direction, force, on="b", start=0.0):
-    return {"name": name, "type": "thruster", "body": on, "point": point, "direction": direction,
-            "thrust": {"time": [0.0, 10.0], "force": [force, force]}, "start": {"at": start}}
+from tests.helpers import FREEDOM_CASES, WELD, bushing, energy, history_states, momenta, run, thruster, two_bodies
 
 
 def test_welded_pair_under_offset_thrust_matches_composite_rigid_body():
@@ -102,15 +95,7 @@ def test_hinge_matches_closed_form_pendulum(engine):
     assert res.y_end[0, 1, 12] == pytest.approx(tau / I_J * 0.8, rel=1e-8)
 
 
-FREEDOM_CASES = {
-    # type / extra fields: (free translation axes, free rotation axes) in the joint frame
-    "weld": ({}, [], []),
-    "ball": ({}, [], [0, 1, 2]),
-    "hinge": ({"axis": [1, 0, 0]}, [], [0]),
-    "slider": ({"axis": [1, 0, 0]}, [0], []),
-    "cylindrical": ({"axis": [1, 0, 0]}, [0], [0]),
-    "custom": ({"free": {"translation": ["y"], "rotation": ["z"]}}, [1], [2]),
-}
+
 
 
 @pytest.mark.parametrize("jtype", sorted(FREEDOM_CASES))
@@ -221,13 +206,6 @@ def test_redundant_welds_share_the_load_and_warn(engine):
     np.testing.assert_allclose(two.joint_force_max[0], [one.joint_force_max[0, 0] / 2] * 2, rtol=1e-6)
     assert two.warnings[0] and "redundant" in two.warnings[0][0]
     assert not one.warnings[0]
-
-
-def bushing(release: dict | None = None, name: str = "bu", location=(0.0, 0.0, 0.0),
-            stiffness=(1.0e5, 1.0e5, 1.0e5, 2e5, 2e5, 2e5), damping=(0.0,) * 6) -> dict:
-    item = {"name": name, "type": "bushing", "bodies": ["a", "b"], "location": list(location),
-            "stiffness": list(stiffness), "damping": list(damping)}
-    return item if release is None else dict(item, release=release)
 
 
 def on_axis(forces, t_end):

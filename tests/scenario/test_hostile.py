@@ -10,8 +10,7 @@ import yaml
 from jettison.cli import main
 from scenario.problems import ScenarioError
 from scenario.validation import load, validate
-from tests.core.test_aero import one_body
-from tests.helpers import two_bodies
+from tests.helpers import one_body, two_bodies
 
 SECRET = "JETTISON_API_TOKEN=s3cr3t-value"
 

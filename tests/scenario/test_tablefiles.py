@@ -7,7 +7,7 @@ import yaml
 
 from scenario.problems import ScenarioError
 from scenario.validation import load, load_document
-from tests.core.test_aero import one_body
+from tests.helpers import one_body
 
 MACH, ALPHA = [2.0, 4.0], [-5.0, 0.0, 5.0]
 

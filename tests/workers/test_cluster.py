@@ -2,46 +2,15 @@
 
 import os
 import signal
-import socket
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pyarrow.parquet as pq
-import pytest
 import yaml
-from distributed import Client
 
 from campaign.chunk import Plan, run_chunk
 from scenario.validation import validate
-from tests.helpers import kickoff_campaign
-
-BIN = Path(sys.executable).parent
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture
-def cluster():
-    addr = f"tcp://127.0.0.1:{free_port()}"
-    procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", addr.rsplit(":", 1)[1],
-                               "--no-dashboard"], stderr=subprocess.DEVNULL)]
-    try:
-        for i in range(2):     # no nanny: killing the process kills the worker, nothing restarts it
-            procs.append(subprocess.Popen([BIN / "dask", "worker", addr, "--nthreads", "1", "--no-nanny",
-                                           "--no-dashboard", "--name", f"w{i}"], stderr=subprocess.DEVNULL))
-        with Client(addr, timeout="60s") as c:
-            c.wait_for_workers(2, timeout=60)
-        yield addr, procs
-    finally:
-        for p in procs:
-            p.kill()
-            p.wait()
+from tests.helpers import BIN, kickoff_campaign
 
 
 def jettison(*args, env=None):
@@ -67,10 +36,13 @@ def test_campaign_on_a_real_scheduler_survives_the_loss_of_a_worker(tmp_path, cl
     deadline = time.monotonic() + 120
     while not list(chunks.glob("*/samples-*.parquet")) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert len(list(chunks.glob("*/samples-*.parquet"))) < 10
+    at_kill = {p.name for p in chunks.glob("*/samples-*.parquet")}
+    assert len(at_kill) < 10
     procs[1].send_signal(signal.SIGKILL)            # worker w0 dies with chunks in flight
+    assert procs[1].wait(30) == -signal.SIGKILL     # the fault happened
     out, err = big.communicate(timeout=300)
     assert big.returncode == 0, err
-    assert len(list(chunks.glob("*/samples-*.parquet"))) == 10
+    after = {p.name for p in chunks.glob("*/samples-*.parquet")}
+    assert len(after) == 10 and at_kill < after     # the chunks missing at the kill were computed after it
     got = pq.read_table(tmp_path / "big" / "samples.parquet")
     assert got.num_rows == 400 and got.equals(reference)       # nothing lost, nothing duplicated
