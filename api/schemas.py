@@ -6,7 +6,6 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from campaign.folder import tables_of
 from service.lifecycle import Status
 from service.store import Campaign
 
@@ -65,7 +64,7 @@ def links(c: Campaign) -> dict[str, Any]:
     base = f"/campaigns/{c.id}"
     out: dict[str, Any] = {"self": base, "cancel": f"{base}/cancel"}
     if c.status is Status.succeeded:
-        out["tables"] = {t: f"{base}/{t}.parquet" for t in tables_of(c.request or {})}
+        out["tables"] = {t: f"{base}/{t}.parquet" for t in c.tables}
     return out
 
 

@@ -14,7 +14,12 @@ OPTIONAL_TABLES = ("sobol",)
 
 def tables_of(request: dict) -> tuple[str, ...]:
     """The tables a finished campaign of the scenario document ``request`` holds."""
-    return TABLES + (("sobol",) if request.get("sensitivity") else ())
+    return tables(bool(request.get("sensitivity")))
+
+
+def tables(sensitivity: bool) -> tuple[str, ...]:
+    """The tables a finished campaign holds, with or without a sensitivity study."""
+    return TABLES + (("sobol",) if sensitivity else ())
 
 
 def chunk_dir(out: Path, design_key: str) -> Path:

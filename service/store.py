@@ -20,6 +20,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from campaign.folder import tables
 from service.lifecycle import FINISHED, Action, Event, Status, transition
 
 SCHEMA = """
@@ -69,7 +70,7 @@ class Campaign:
     id: str
     name: str
     status: Status
-    request: dict[str, Any]
+    request: dict[str, Any] | None       # None in a listing (``Store.list``), which never parses them
     request_sha256: str
     total: int
     done: int
@@ -80,13 +81,28 @@ class Campaign:
     headline: dict[str, Any] | None
     error: str | None
     cancel_requested: bool
+    sensitivity: bool                     # the request asks for a sensitivity study (its tables)
+
+    @property
+    def tables(self) -> tuple[str, ...]:
+        return tables(self.sensitivity)
 
     @classmethod
     def of(cls, row: sqlite3.Row) -> Campaign:
-        return cls(row["id"], row["name"], Status(row["status"]), json.loads(row["request"]), row["request_sha256"],
+        request = json.loads(row["request"]) if row["request"] is not None else None
+        sensitivity = (bool(row["sensitivity"]) if "sensitivity" in row.keys()
+                       else bool(request and request.get("sensitivity")))
+        return cls(row["id"], row["name"], Status(row["status"]), request, row["request_sha256"],
                    row["total"], row["done"], row["failed"], row["created_at"], row["started_at"],
                    row["finished_at"], json.loads(row["headline"]) if row["headline"] else None, row["error"],
-                   bool(row["cancel_requested"]))
+                   bool(row["cancel_requested"]), sensitivity)
+
+
+# a listing's columns: not the stored requests (a scenario may be megabytes; parsing a page of them
+# on the event loop once took GET /campaigns to 436 ms), only whether each asks for sensitivity
+LISTED = ("id, name, status, null as request, request_sha256, total, done, failed, created_at, started_at, "
+          "finished_at, headline, error, cancel_requested, json_extract(request, '$.sensitivity') is not null "
+          "as sensitivity")
 
 
 def now() -> str:
@@ -192,7 +208,7 @@ class Store:
         db = self._conn()
         db.execute("begin")        # one snapshot for the page and its total
         try:
-            rows = db.execute(f"select * from campaigns {where} order by created_at, id limit ? offset ?",
+            rows = db.execute(f"select {LISTED} from campaigns {where} order by created_at, id limit ? offset ?",
                               (*args, limit, offset)).fetchall()
             total = db.execute(f"select count(*) from campaigns {where}", args).fetchone()[0]
         finally:

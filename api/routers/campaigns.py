@@ -10,7 +10,7 @@ from api.errors import NotReady
 from api.schemas import Accepted, CampaignOut, CampaignPage, ErrorOut, campaign_out, links
 from campaign.columns import scenario_meta
 from campaign.driver import planned
-from campaign.folder import OPTIONAL_TABLES, TABLES, tables_of
+from campaign.folder import OPTIONAL_TABLES, TABLES
 from scenario.validation import validate
 from service.lifecycle import Status
 from service.runner import campaign_dir
@@ -79,7 +79,7 @@ def download(cid: str, table: str, store: StoreDep, settings: SettingsDep) -> Fi
     c = store.get(_checked(cid))
     if table not in TABLES + OPTIONAL_TABLES:
         raise NotFound(f"no table {table!r}; tables are {', '.join(TABLES + OPTIONAL_TABLES)}")
-    if table not in tables_of(c.request or {}):
+    if table not in c.tables:
         raise NotFound(f"campaign {cid} has no {table} table (its scenario asks for no Sobol' indices)")
     if c.status is not Status.succeeded:
         raise NotReady(f"campaign {cid} is {c.status}; its tables are written when it succeeds")

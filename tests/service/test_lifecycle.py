@@ -98,3 +98,19 @@ def test_runner_dispatches_every_action_the_lifecycle_returns_and_refuses_others
     with pytest.raises(TypeError, match=r"no handler for action .*Unknown\(\)"):
         runner.dispatch("c1", Unknown())
     runner._pool.shutdown()
+
+
+def test_a_listing_reads_no_stored_request_but_knows_its_tables(tmp_path):
+    """GET /campaigns lists from ``Store.list``: it must not parse the stored scenario documents
+    (one of megabytes, a page of them on the event loop, once took the route to 436 ms), yet each
+    item still knows whether its campaign has the sensitivity table (SQLite's json_extract)."""
+    store = Store(tmp_path / "db.sqlite")
+    big = {"name": "big", "description": "x" * 2_000_000}
+    plain, _ = store.create("big", big, "s1", 1)
+    sobol, _ = store.create("sobol", {"name": "sobol", "sensitivity": {"method": "saltelli", "base": 64}}, "s2", 1)
+    items, total = store.list()
+    assert total == 2 and [c.id for c in items] == [plain.id, sobol.id]
+    assert all(c.request is None for c in items)
+    assert [c.sensitivity for c in items] == [False, True]
+    assert "sobol" in items[1].tables and "sobol" not in items[0].tables
+    assert store.get(plain.id).request == big and store.get(sobol.id).tables == items[1].tables
