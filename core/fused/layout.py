@@ -31,7 +31,7 @@ C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL = range(5)
 
 P_CONST = header.param("run", "run_settings", (5,), "s", get=lambda model, params, d: np.tile(
     [model.t_end, model.dt, model.free_flight_dt, model.history_dt, 1e-9 * model.dt], (len(params["body_mass"]), 1)))
-N_EVENT = header.count("run", "N_EVENT", lambda model, d: sum(s.size(d) for s in header.slots("e")))
+N_EVENT = header.count("run", "N_EVENT", lambda model, d: header.total("e", d))
 N_W = header.count("run", "N_W", lambda model, d: header.total("w", d))
 N_M = header.count("run", "N_M", lambda model, d: header.total("m", d))
 N_A = header.count("run", "N_A", lambda model, d: header.total("a", d))
@@ -80,12 +80,10 @@ def build(model: Model, params: Params) -> tuple[np.ndarray, np.ndarray]:
         values = s.get(model, d, at) if s.get is not None else getattr(model, s.key)
         head[s.index] = at
         ints.extend(int(v) for v in np.asarray(values).ravel())
-    for kind in ("w", "m", "a"):
+    for kind in ("w", "m", "a", "e"):       # blocks, and event groups' first columns, in slot order
         addr = 0
         for s in header.slots(kind):
             head[s.index], addr = addr, addr + s.size(d)
-    for key, cols_ in header.event_groups(d)[0].items():
-        head[next(s.index for s in header.slots("e") if s.key == key)] = cols_.start
     for s in header.slots("n"):
         head[s.index] = s.get(model, d) if s.get is not None else 0
     p = np.ascontiguousarray(np.concatenate(cols, axis=1))
