@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -34,6 +35,18 @@ def _plain(status: int):
     return handler
 
 
+def allowed(request: Request) -> list[str]:
+    """Every method the API document gives this path (Starlette's 405 names only the first
+    route's, and ``GET /campaigns`` and ``POST /campaigns`` are two routes)."""
+    app = request.app
+    table = getattr(app.state, "allowed_methods", None)
+    if table is None:        # path templates of the document as patterns, built once
+        table = app.state.allowed_methods = [
+            (re.compile(re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(path)) + "$"), {m.upper() for m in ops})
+            for path, ops in app.openapi()["paths"].items()]
+    return sorted({m for pattern, methods in table if pattern.match(request.url.path) for m in methods})
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(ScenarioError)
     async def _scenario(_: Request, exc: ScenarioError):
@@ -48,9 +61,14 @@ def install(app: FastAPI) -> None:
         app.add_exception_handler(exc_type, _plain(status))
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_: Request, exc: StarletteHTTPException):
+    async def _http(request: Request, exc: StarletteHTTPException):
         # unknown routes, wrong methods, malformed requests: the same JSON shape as the rest
-        return _json(exc.status_code, str(exc.detail), headers=getattr(exc, "headers", None))
+        headers = dict(getattr(exc, "headers", None) or {})
+        if exc.status_code == 400:       # FastAPI's only 400: a body it cannot decode (not UTF-8 JSON)
+            return _json(422, "invalid request", [{"field": "body", "message": "the body is not a JSON document"}])
+        if exc.status_code == 405:
+            headers["Allow"] = ", ".join(allowed(request))
+        return _json(exc.status_code, str(exc.detail), headers=headers or None)
 
     @app.exception_handler(Exception)
     async def _internal(_: Request, exc: Exception):

@@ -52,6 +52,12 @@ class ErrorOut(BaseModel):
     problems: list[ProblemOut] = []
 
 
+def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI responses: the error shape under each of ``codes`` (and the 401, 422 and 500 every
+    route behind the token may give), so that a client, and schemathesis, can check them."""
+    return {code: {"model": ErrorOut} for code in sorted({401, 422, 500, *codes})}
+
+
 class ValidationOut(BaseModel):
     valid: bool
     name: str

@@ -7,6 +7,9 @@ retry after a worker loss recomputes exactly the same rows, and tests can call i
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,7 +19,7 @@ import pyarrow as pa
 from campaign import parquet, subset
 from campaign.columns import history_columns, sample_columns, scenario_meta
 from campaign.sampling import Design
-from core.simulate import simulate
+from core.simulate import Stopped, simulate
 from scenario.compile import compile_scenario
 from scenario.paths import scalars, unit_of
 from scenario.schema import Scenario
@@ -24,6 +27,22 @@ from scenario.screening import sample_errors
 
 SAMPLE_TYPES = {"sample": pa.int64(), "status": pa.string(), "error": pa.string(),
                 "warnings": pa.list_(pa.string()), "recontact": pa.bool_()}
+
+
+# the stop probe of the task running in this thread (a worker sets it around every task it runs)
+_STOP: ContextVar[Callable[[], bool] | None] = ContextVar("jettison_stop", default=None)
+
+
+@contextmanager
+def stopping(probe: Callable[[], bool]) -> Iterator[None]:
+    """Within this block, every simulation asks ``probe()`` between its steps (or blocks of
+    samples) and raises :class:`core.simulate.Stopped` when it answers True: a cancelled
+    campaign's running chunks end within a fraction of a second, not when they finish."""
+    token = _STOP.set(probe)
+    try:
+        yield
+    finally:
+        _STOP.reset(token)
 
 
 @dataclass(frozen=True)
@@ -174,6 +193,8 @@ def simulate_samples(sc: Scenario, drawn: dict[str, np.ndarray], ids: np.ndarray
         drawn = {t: np.where(bad, nominal[t], v) for t, v in drawn.items()}
     try:
         cols, units = _simulate(sc, drawn, ids, history)
+    except Stopped:
+        raise
     except Exception:                      # noqa: BLE001 - one sample's fault must not stop a chunk
         if len(ids) == 1:
             raise
@@ -182,6 +203,8 @@ def simulate_samples(sc: Scenario, drawn: dict[str, np.ndarray], ids: np.ndarray
             one = {t: v[i:i + 1] for t, v in drawn.items()}
             try:
                 parts.append(_simulate(sc, one, ids[i:i + 1], history))
+            except Stopped:
+                raise
             except Exception as exc:       # noqa: BLE001
                 bad[i], errors[i] = True, f"{type(exc).__name__}: {exc}"
                 parts.append(_simulate(sc, {}, ids[i:i + 1], history))
@@ -194,7 +217,7 @@ def simulate_samples(sc: Scenario, drawn: dict[str, np.ndarray], ids: np.ndarray
 
 def _simulate(sc: Scenario, drawn: dict[str, np.ndarray], ids: np.ndarray, history: bool):
     model, params = compile_scenario(sc, drawn, len(ids))
-    res = simulate(model, params, history_samples=np.arange(len(ids)) if history else [])
+    res = simulate(model, params, history_samples=np.arange(len(ids)) if history else [], should_stop=_STOP.get())
     if history:
         return history_columns(res, model, ids)
     return sample_columns(res, model, ids, sc.criteria.min_clearance)

@@ -37,25 +37,31 @@ from campaign.compute import Cancelled, ChunkRunner, InProcess, Watch, _Tally, c
 from campaign.folder import chunk_dir, chunk_files
 from campaign.progress import Progress
 from campaign.statistics import clopper_pearson
+from scenario.limits import CHUNK_MEMORY, chunk_rows
 from scenario.schema import Scenario
 
 __all__ = ["Cancelled", "ChunkRunner", "InProcess", "finish", "history_samples", "planned", "ranges", "run"]
 
 WORST_HISTORIES = 5
+Offload = Callable[..., Any]     # offload(fn, *args) -> fn(*args), run somewhere else
 
 
 def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 1024,
         campaign_id: str | None = None, ci_width: float | None = None,
         on_progress: Callable[[Progress], None] | None = None,
         should_stop: Callable[[], bool] | None = None,
-        on_chunk: Callable[[int, int, int, int], None] | None = None) -> dict[str, Any]:
+        on_chunk: Callable[[int, int, int, int], None] | None = None,
+        offload: Offload | None = None, chunk_memory: float = CHUNK_MEMORY) -> dict[str, Any]:
     """Run (or resume) the campaign of ``sc`` into ``out`` and return its headline statistics.
 
     ``on_chunk(start, stop, n_ok, n_failed)`` is called for every chunk on disk, found or new.
     ``should_stop`` is polled after each chunk: when it answers True the campaign stops at once
-    and :class:`Cancelled` is raised, leaving the finished chunks on disk.
+    and :class:`Cancelled` is raised, leaving the finished chunks on disk. ``offload`` runs the
+    assembly and statistics (:func:`finish`). Chunks hold at most ``chunk_size`` samples and
+    about ``chunk_memory`` bytes (``scenario.limits.chunk_rows``).
     """
     out = Path(out)
+    chunk_size = chunk_rows(sc, chunk_size, chunk_memory)
     plan = Plan.of(sc, campaign_id)
     watch = Watch(plan, runner, Progress(planned(sc)), on_progress, should_stop, on_chunk)
     for _ in range(3):
@@ -68,7 +74,7 @@ def run(sc: Scenario, out: str | Path, runner: ChunkRunner, chunk_size: int = 10
         watch.progress = Progress(planned(sc))
     else:
         raise RuntimeError(f"campaign {plan.campaign_id}: chunk files keep changing on disk after they are written")
-    return finish(sc, out, plan, used, runner, estimate, design)
+    return finish(sc, out, plan, used, runner, estimate, design, offload)
 
 
 def _compute_all(plan: Plan, out: Path, chunk_size: int, ci_width: float | None, watch: Watch):
@@ -119,11 +125,29 @@ def _prefix_end(tallies: dict[int, _Tally], chunk_size: int, ci_width: float | N
 
 
 def finish(sc: Scenario, out: Path, plan: Plan, used: Iterable[tuple[int, int]], runner: ChunkRunner,
-           estimate: levels.Estimate | None = None, sobol_spans: list[tuple[int, int]] | None = None) -> dict[str, Any]:
+           estimate: levels.Estimate | None = None, sobol_spans: list[tuple[int, int]] | None = None,
+           offload: Offload | None = None) -> dict[str, Any]:
     """Assemble the final tables from the chunk files of ``used`` (and of the Sobol' design's
-    ``sobol_spans``) and run the histories."""
-    folder = chunk_dir(out, plan.design_key)
+    ``sobol_spans``) and run the histories. ``offload(fn, *args)``, when given, runs the assembly
+    and statistics (file work that grows with the metrics, minutes for hundreds of bodies) where
+    it cannot hold the caller's GIL or memory: the service runs it in a child process."""
     used = list(used)
+    worst, drawn = (offload or _here)(tabulate, sc, out, plan, used, estimate, sobol_spans)
+    parquet.write(out / "histories.parquet", runner.call(run_histories, plan, worst, drawn))
+    head = assemble.headline(sc, out)
+    (out / "headline.json").write_text(json.dumps(head, indent=1, default=float))
+    return head
+
+
+def _here(fn: Callable, *args: Any) -> Any:
+    return fn(*args)
+
+
+def tabulate(sc: Scenario, out: Path, plan: Plan, used: list[tuple[int, int]], estimate: levels.Estimate | None,
+             sobol_spans: list[tuple[int, int]] | None) -> tuple[list[int], dict | None]:
+    """The final tables but the histories; returns the samples whose histories are recorded and,
+    for subset simulation, their inputs (the chains' samples cannot be redrawn from their index)."""
+    folder = chunk_dir(out, plan.design_key)
     meta = dict(plan.meta)
     if estimate is None and used[-1][1] != sc.sampling.samples:   # early stop: the files say how many they hold
         meta["samples_planned"] = str(sc.sampling.samples)
@@ -136,10 +160,7 @@ def finish(sc: Scenario, out: Path, plan: Plan, used: Iterable[tuple[int, int]],
         sobol.write(sc, out, plan, sobol_spans, meta)
     worst = history_samples(samples)
     drawn = None if estimate is None else levels.inputs_of(out / "inputs.parquet", sorted(set(worst)))
-    parquet.write(out / "histories.parquet", runner.call(run_histories, plan, worst, drawn))
-    head = assemble.headline(sc, out)
-    (out / "headline.json").write_text(json.dumps(head, indent=1, default=float))
-    return head
+    return worst, drawn
 
 
 def history_samples(samples: Path, worst: int = WORST_HISTORIES) -> list[int]:

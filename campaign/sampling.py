@@ -10,9 +10,13 @@ The inputs of sample ``i`` depend only on the scenario, the seed, the method and
      scrambling seeded by ``SeedSequence(seed, spawn_key=(SOBOL_KEY,))``), reached by
      ``fast_forward``, so the first ``2^m`` dispersed samples are a balanced set;
    - ``lhs``: samples ``1 .. n - 1`` are a Latin hypercube of ``n - 1`` strata: coordinate ``d``
-     of sample ``i`` is ``(perm_d[i - 1] + v) / (n - 1)`` with one permutation per dimension
-     (seeded by ``SeedSequence(seed, spawn_key=(LHS_KEY, d))``) and ``v`` the sample's
-     ``random`` draw. Extending an lhs campaign changes its strata, hence its inputs.
+     of sample ``i`` is ``(perm_d(i - 1) + v) / (n - 1)`` with one permutation per dimension and
+     ``v`` the sample's ``random`` draw. ``perm_d`` is a keyed bijection of ``0 .. n - 2`` (a
+     six-round Feistel network on the smallest even number of bits that holds them, walked
+     until it lands in range; round keys from ``SeedSequence(seed, spawn_key=(LHS_KEY, d))``),
+     evaluated at the chunk's indices only: a table of ``D x n`` strata would cost every
+     worker 640 MB at 16 dispersions and 10^7 samples. Extending an lhs campaign changes its
+     strata, hence its inputs.
    - ``subset``: level 0 of subset simulation is samples ``1 .. n``, drawn as ``random`` draws
      them; the later levels' samples come from Markov chains in the standard normal space of the
      inputs (``campaign.subset``), mapped to values by :meth:`Design.from_normal`;
@@ -35,7 +39,6 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy.special import ndtr, ndtri
@@ -106,8 +109,8 @@ class Design:
         u = np.stack([_random(self.seed, i, D) for i in samples]) if len(samples) else np.zeros((0, D))
         if self.method == "lhs":
             n = self.samples - 1
-            perm = _permutations(self.seed, D, n)
-            u = (perm[:, samples - 1].T + u) / n
+            strata = np.stack([permute(samples - 1, n, self.seed, d) for d in range(D)], axis=1)
+            u = (strata + u) / n
         return u
 
     def inputs(self, samples: np.ndarray) -> dict[str, np.ndarray]:
@@ -203,8 +206,33 @@ def _sobol(seed: int, D: int, points: np.ndarray, key: int) -> np.ndarray:
     return out
 
 
-@lru_cache(maxsize=4)
-def _permutations(seed: int, D: int, n: int) -> np.ndarray:
-    """``(D, n)`` strata of an lhs design, one permutation per dimension."""
-    return np.stack([np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(LHS_KEY, d))).permutation(n).astype(np.int32)
-                     for d in range(D)]) if D else np.zeros((0, n), np.int32)
+FEISTEL_ROUNDS = 6
+_MIX = (np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB))
+
+
+def _round(x: np.ndarray, key: np.uint64, mask: np.uint64) -> np.ndarray:
+    """A Feistel round function: splitmix64's finaliser of ``x ^ key``, cut to ``mask``."""
+    z = x ^ key
+    z = (z ^ (z >> np.uint64(30))) * _MIX[0]
+    z = (z ^ (z >> np.uint64(27))) * _MIX[1]
+    return (z ^ (z >> np.uint64(31))) & mask
+
+
+def permute(i: np.ndarray, n: int, seed: int, d: int) -> np.ndarray:
+    """``perm_d(i)`` for ``i (k,)`` in ``0 .. n - 1``: a pseudo-random permutation of ``0 .. n - 1``
+    keyed by ``(seed, d)``, in O(k) memory. Cycle-walking keeps it a bijection of the range:
+    a value the network maps out of ``0 .. n - 1`` is mapped again until it lands inside
+    (fewer than four times on average, as the network's domain is under ``4 n``)."""
+    i = np.asarray(i, np.uint64)
+    half = max(1, (max(n - 1, 1).bit_length() + 1) // 2)
+    mask = np.uint64((1 << half) - 1)
+    keys = np.random.SeedSequence(seed, spawn_key=(LHS_KEY, d)).generate_state(FEISTEL_ROUNDS, np.uint64)
+    x = i.copy()
+    todo = np.arange(len(x))
+    while len(todo):
+        left, right = x[todo] >> np.uint64(half), x[todo] & mask
+        for key in keys:
+            left, right = right, left ^ _round(right, key, mask)
+        x[todo] = (left << np.uint64(half)) | right
+        todo = todo[x[todo] >= np.uint64(n)]
+    return x.astype(np.int64)

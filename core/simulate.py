@@ -27,6 +27,10 @@ ROUNDING = 8.0 * np.finfo(float).eps     # relative rounding of a kinetic energy
 ENGINES = ("auto", "numba", "numpy")
 
 
+class Stopped(Exception):
+    """``should_stop`` answered True: the batch was abandoned unfinished (a cancelled campaign)."""
+
+
 @dataclass
 class History:
     """Recorded points of the chosen samples, one list entry per recorded instant."""
@@ -146,7 +150,7 @@ def _rows(idx: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def simulate(model: Model, params: Params, history_samples: np.ndarray | Sequence[int] = (),
-             engine: str = "auto") -> Result:
+             engine: str = "auto", should_stop: Callable[[], bool] | None = None) -> Result:
     """Integrate every sample of ``params`` from 0 to ``model.t_end``.
 
     Parameters
@@ -158,23 +162,37 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | Sequenc
         ``core.fused``); ``auto``, the default, is the kernel today (the name leaves the choice to
         the library). The kernel does not record histories: history samples, and the samples the
         kernel hands back, run on the numpy path.
+    should_stop : asked between steps (numpy) and between blocks of samples (the kernel, a
+        fraction of a second each); when it answers True, :class:`Stopped` is raised. It is
+        called often: a probe that costs more than a microsecond should throttle itself.
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, not {engine!r}")
     hist = np.unique(np.asarray(history_samples, int))
     run = _Run(model, params, hist)
     if engine == "numpy":
-        _integrate(run)
+        _integrate(run, should_stop)
         return _result(run)
     rest = np.setdiff1d(np.arange(run.B), hist)
     arrays = {name: getattr(run, name) for name in fused.RUNNING}
-    deferred = rest[fused.integrate(model, params, rest, arrays)] if len(rest) else rest
+    deferred = rest[fused.integrate(model, params, rest, arrays, _stop_check(should_stop))] if len(rest) else rest
     redo = np.union1d(hist, deferred)
     if len(redo):
         sub = _Run(model, params.take(redo), np.searchsorted(redo, hist))
-        _integrate(sub)
+        _integrate(sub, should_stop)
         run.absorb(redo, sub)
     return _result(run)
+
+
+def _stop_check(should_stop: Callable[[], bool] | None) -> Callable[[], None] | None:
+    """``should_stop`` as a check that raises :class:`Stopped`, or None without one."""
+    if should_stop is None:
+        return None
+
+    def check() -> None:
+        if should_stop():
+            raise Stopped("the run was asked to stop")
+    return check
 
 
 def _recentre(run: _Run, idx: np.ndarray) -> None:
@@ -188,8 +206,9 @@ def _recentre(run: _Run, idx: np.ndarray) -> None:
         run.y[idx], run.mode.frame[idx] = y, frame
 
 
-def _integrate(run: _Run) -> None:
+def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None:
     """The numpy stepping loop: every sample of ``run`` in lock-step, masked as they finish."""
+    check = _stop_check(should_stop)
     model, params = run.model, run.params
     B = run.B
     all_idx = np.arange(B)
@@ -201,6 +220,8 @@ def _integrate(run: _Run) -> None:
     _record(run, all_idx, aux)
     active = np.ones(B, bool)
     while active.any():
+        if check is not None:
+            check()
         idx = np.flatnonzero(active)
         full = len(idx) == B
         sub = _identity if full else _rows(idx)

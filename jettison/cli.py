@@ -104,9 +104,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         return USAGE_ERROR
     out = Path(args.out or f"out/{sc.name}")
     from service.settings import Settings
-    with connect(args.scheduler, args.workers, Settings().dask_tls) as client:
-        head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size,
-                            ci_width=args.ci_width, on_progress=Bar())
+    settings = Settings()
+    with connect(args.scheduler, args.workers, settings.dask_tls) as client:
+        head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size, chunk_memory=settings.chunk_memory,
+                          ci_width=args.ci_width, on_progress=Bar())
     print(headline_text(sc, head))
     print(f"wrote {', '.join(t + '.parquet' for t in tables_of(sc.model_dump()))} in {out}")
     return 0
@@ -248,7 +249,9 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="seed (default: the scenario's sampling.seed)")
     r.add_argument("--out", help="output directory (default: out/<scenario name>)")
     r.add_argument("--scheduler", help="address of a dask scheduler (default: $JETTISON_SCHEDULER, else a local cluster)")
-    r.add_argument("--chunk-size", type=positive, default=1024, help="samples per task (default 1024)")
+    r.add_argument("--chunk-size", type=positive, default=1024,
+                   help="samples per task at most (default 1024; fewer where a chunk would hold over"
+                        " JETTISON_CHUNK_MEMORY bytes, 256 MiB)")
     r.add_argument("--workers", type=positive, help="local cluster worker processes (default: one per core)")
     r.add_argument("--ci-width", type=float, help="stop once the 95%% interval on P(recontact) is narrower than this")
     r.set_defaults(fn=cmd_run)

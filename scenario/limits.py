@@ -17,6 +17,13 @@ from scenario.problems import Problem
 from scenario.schema import Ring, Scenario
 
 SUBSET_DEPTH = 1e-6
+# bytes one sample holds while its chunk runs (parameters, engine state, temporaries): measured
+# with tracemalloc on stage_skirt with nozzle rings of 16 to 4096 points, about 0.5 kB a point
+# and 11 kB for the rest, here with margin (``tests/campaign/test_campaign.py`` checks it holds)
+POINT_BYTES = 600
+ELEMENT_BYTES = 2000
+SAMPLE_BYTES = 4000
+CHUNK_MEMORY = 256 * 2**20      # bytes a chunk may hold by default (``JETTISON_CHUNK_MEMORY``)
 
 
 @dataclass(frozen=True)
@@ -53,6 +60,18 @@ def simulations(sc: Scenario) -> int:
 def work(sc: Scenario) -> float:
     steps = sc.simulation.t_end / sc.simulation.dt
     return simulations(sc) * steps * (len(sc.bodies) + len(sc.joints) + len(sc.forces) + clearance_points(sc))
+
+
+def sample_bytes(sc: Scenario) -> int:
+    """An upper estimate of the memory one sample of ``sc`` holds while its chunk runs."""
+    return (SAMPLE_BYTES + ELEMENT_BYTES * (len(sc.bodies) + len(sc.joints) + len(sc.forces))
+            + POINT_BYTES * clearance_points(sc))
+
+
+def chunk_rows(sc: Scenario, chunk_size: int, memory: float = CHUNK_MEMORY) -> int:
+    """``chunk_size``, cut so that a chunk of ``sc`` holds at most ``memory`` bytes (one sample at least):
+    ten 4096-point rings once cost 5 GB in a chunk of 1024."""
+    return max(1, min(chunk_size, int(memory // sample_bytes(sc))))
 
 
 def size_problems(sc: Scenario, limits: Limits) -> list[Problem]:

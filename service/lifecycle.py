@@ -6,11 +6,12 @@
     running --fail-->    failed     Release
     running --cancel-->  cancelled  Release
     running --requeue--> queued     (the service restarted under a running campaign)
+    failed  --retry-->   queued     (the service restarted after a campaign failed on a full disk)
 
-Finished states (succeeded, failed, cancelled) take no event. Actions are typed instructions
-that the runner carries out once the transition is committed (``service.runner.Runner.dispatch``,
-which raises ``TypeError`` on one it does not know, as distributed's worker state machine does);
-this module does no I/O.
+Finished states (succeeded, failed, cancelled) take no event, but for a failed campaign's
+retry. Actions are typed instructions that the runner carries out once the transition is
+committed (``service.runner.Runner.dispatch``, which raises ``TypeError`` on one it does not
+know, as distributed's worker state machine does); this module does no I/O.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class Event(StrEnum):
     fail = "fail"
     cancel = "cancel"
     requeue = "requeue"
+    retry = "retry"
 
 
 FINISHED = frozenset({Status.succeeded, Status.failed, Status.cancelled})
@@ -60,6 +62,7 @@ _TABLE: dict[tuple[Status, Event], tuple[Status, tuple[Action, ...]]] = {
     (Status.running, Event.fail): (Status.failed, (Release(),)),
     (Status.running, Event.cancel): (Status.cancelled, (Release(),)),
     (Status.running, Event.requeue): (Status.queued, ()),
+    (Status.failed, Event.retry): (Status.queued, ()),
 }
 
 

@@ -24,6 +24,8 @@ class Settings(BaseSettings):
     max_elements: int = Field(500, ge=1, description="joints + forces")
     max_points: int = Field(10_000, ge=1, description="clearance points in all")
     chunk_size: int = Field(1024, ge=1)
+    chunk_memory: int = Field(256 * 2**20, ge=2**20, description="bytes a chunk may hold; cuts chunk_size for large scenarios")
+    offload_jobs: int = Field(2, ge=1, description="child processes building statistics and reports at once")
     # mutual TLS to an external dask cluster (``tls://`` scheduler addresses): all three, or none
     dask_tls_ca_file: Path | None = Field(None, description="CA certificate the cluster's certificates are signed by")
     dask_tls_cert: Path | None = Field(None, description="this client's certificate")

@@ -40,7 +40,8 @@ create table if not exists campaigns (
     headline text,
     error text,
     cancel_requested integer not null default 0,
-    deleted integer not null default 0
+    deleted integer not null default 0,
+    retry_on_start integer not null default 0
 );
 create table if not exists chunks (
     campaign_id text not null references campaigns(id) on delete cascade,
@@ -51,6 +52,8 @@ create table if not exists chunks (
     primary key (campaign_id, start)
 );
 """
+# columns added since the first release, with their definitions: added to older databases at open
+ADDED = {"retry_on_start": "integer not null default 0"}
 
 
 class NotFound(Exception):
@@ -124,6 +127,10 @@ class Store:
         self._all: list[sqlite3.Connection] = []
         self._guard = threading.Lock()
         self._conn().executescript(SCHEMA)        # executescript manages its own transaction
+        have = {r["name"] for r in self._conn().execute("pragma table_info(campaigns)")}
+        for name, definition in ADDED.items():
+            if name not in have:
+                self._conn().execute(f"alter table campaigns add column {name} {definition}")
         self._inode = os.stat(self.path).st_ino
 
     def problem(self) -> str | None:
@@ -278,6 +285,11 @@ class Store:
 
     def with_status(self, status: Status) -> list[Campaign]:
         return [Campaign.of(r) for r in self._conn().execute("select * from campaigns where status = ?", (status,))]
+
+    def to_retry(self) -> list[Campaign]:
+        """Failed campaigns whose failure was the machine's, not the scenario's (a full disk)."""
+        return [Campaign.of(r) for r in self._conn().execute(
+            "select * from campaigns where status = ? and retry_on_start and not deleted", (Status.failed,))]
 
     def deleted(self) -> list[str]:
         return [r[0] for r in self._conn().execute("select id from campaigns where deleted and status != ?",

@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from distributed import Client, LocalCluster, as_completed
+from distributed import Client, Event, LocalCluster, as_completed
 from distributed.security import Security
 
-from campaign.chunk import Chunk, Plan, run_chunk
+from campaign.chunk import Chunk, Plan, run_chunk, stopping
+from campaign.compute import Cancelled
 
 SCHEDULER_ENV = "JETTISON_SCHEDULER"
 
@@ -49,37 +51,49 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
 
 
 class Executor:
-    """Runs the chunks of one campaign on a dask client."""
+    """Runs the chunks of one campaign on a dask client.
+
+    :meth:`stop` ends the campaign's work on the cluster: the chunks not started are dropped, and
+    the running ones, which poll a dask :class:`~distributed.Event` named after the campaign
+    between their steps, raise and free their worker within a fraction of a second (dask cannot
+    interrupt a task; a task can only return early).
+    """
 
     def __init__(self, client: Client, retries: int = 3):
         self.client = client
         self.retries = retries
         self._futures: list = []
         self._shipped: dict[str, Any] = {}    # design key -> the plan's future, kept for the campaign
+        self._events: set[str] = set()       # the stop events of the campaigns this executor ran
+        self._stopped = False
 
     def chunks(self, plan: Plan, ranges: Sequence[tuple[int, int]]) -> Iterator[Chunk]:
         """Yield the chunks of ``ranges`` as they finish (in no particular order)."""
         return self.map(run_chunk, plan, list(ranges), [chunk_key(plan, a, b) for a, b in ranges])
 
     def map(self, fn: Callable, plan: Plan, tasks: Sequence[tuple], keys: Sequence[str]) -> Iterator[Any]:
-        """Yield ``fn(plan, *task)`` for every task as it finishes, each under its key."""
+        """Yield ``fn(plan, *task)`` for every task as it finishes, each under its key; raises
+        :class:`~campaign.compute.Cancelled` once :meth:`stop` was called."""
         if not tasks:
             return
+        event = self._event(plan.campaign_id)
         # one scatter per plan for the whole campaign: subset simulation maps once per level, and a
         # plan scattered again under the same (hashed) key while the last one is being released
         # loses its tasks' dependency
         shipped = self._shipped.get(plan.design_key)
         if shipped is None:
             shipped = self._shipped[plan.design_key] = self.client.scatter(plan, broadcast=True, hash=True)
-        self._futures = [self.client.submit(fn, shipped, *args, key=key, retries=self.retries, pure=False)
-                         for args, key in zip(tasks, keys, strict=True)]
+        self._futures = [self.client.submit(stoppable, event, fn, shipped, *args, key=key, retries=self.retries,
+                                            pure=False) for args, key in zip(tasks, keys, strict=True)]
         try:
             for fut in as_completed(self._futures):
+                self._raise_if_stopped()
                 result = fut.result()
                 fut.release()
                 yield result
         finally:
             self.cancel()
+        self._raise_if_stopped()
 
     def cancel(self) -> None:
         """Drop the chunks not yet gathered (an early stop or a cancelled campaign)."""
@@ -87,9 +101,64 @@ class Executor:
             self.client.cancel(self._futures)
             self._futures = []
 
+    def stop(self) -> None:
+        """Stop the campaign's work now, running chunks included (cancel, delete, shutdown); the
+        iterators of :meth:`map` and :meth:`call` then raise :class:`~campaign.compute.Cancelled`."""
+        self._stopped = True
+        self.cancel()
+        for name in self._events:
+            Event(name, client=self.client).set()
+
     def call(self, fn, *args):
         """Run one function on the cluster (the history re-runs) and return its value."""
-        return self.client.submit(fn, *args, pure=False).result()
+        self._raise_if_stopped()
+        event = self._event(args[0].campaign_id) if args and isinstance(args[0], Plan) else None
+        fut = self.client.submit(stoppable, event, fn, *args, pure=False)
+        self._futures = [fut]
+        try:
+            return fut.result()
+        except Exception:
+            self._raise_if_stopped()
+            raise
+        finally:
+            self._futures = []
+
+    def _event(self, campaign_id: str) -> str:
+        """The name of the campaign's stop event, cleared when the executor first uses it (a
+        campaign resumed on an external cluster must not find the event its last run set)."""
+        name = f"jettison-stop-{campaign_id}"
+        if name not in self._events:
+            self._events.add(name)
+            Event(name, client=self.client).clear()
+        if self._stopped:
+            Event(name, client=self.client).set()
+        return name
+
+    def _raise_if_stopped(self) -> None:
+        if self._stopped:
+            raise Cancelled("the campaign was stopped")
+
+
+class _Probe:
+    """Whether a stop event is set, asked of the scheduler at most every ``every`` seconds."""
+
+    def __init__(self, name: str, every: float = 0.25):
+        self.event, self.every, self._next = Event(name), every, 0.0
+
+    def __call__(self) -> bool:
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + self.every
+        return self.event.is_set()
+
+
+def stoppable(event: str | None, fn: Callable, *args: Any) -> Any:
+    """``fn(*args)`` on a worker, its simulations polling the stop event ``event``."""
+    if event is None:
+        return fn(*args)
+    with stopping(_Probe(event)):
+        return fn(*args)
 
 
 def chunk_key(plan: Plan, start: int, stop: int) -> str:

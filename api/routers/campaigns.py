@@ -7,7 +7,7 @@ from fastapi.responses import FileResponse
 
 from api.deps import RunnerDep, SettingsDep, StoreDep
 from api.errors import NotReady
-from api.schemas import Accepted, CampaignOut, CampaignPage, ErrorOut, campaign_out, links
+from api.schemas import Accepted, CampaignOut, CampaignPage, campaign_out, errors, links
 from campaign.columns import scenario_meta
 from campaign.driver import planned
 from campaign.folder import OPTIONAL_TABLES, TABLES
@@ -16,9 +16,9 @@ from service.lifecycle import Status
 from service.runner import campaign_dir
 from service.store import NotFound
 
-router = APIRouter(prefix="/campaigns", tags=["campaigns"])
+router = APIRouter(prefix="/campaigns", tags=["campaigns"], responses=errors())
 _ID = re.compile(r"[0-9a-f]{32}")
-ERRORS: dict[int | str, dict[str, Any]] = {404: {"model": ErrorOut}, 409: {"model": ErrorOut}}
+ERRORS = errors(404, 409)
 
 
 def _checked(cid: str) -> str:
@@ -27,7 +27,7 @@ def _checked(cid: str) -> str:
     return cid
 
 
-@router.post("", status_code=202, responses={422: {"model": ErrorOut}, 409: {"model": ErrorOut}, 413: {"model": ErrorOut}})
+@router.post("", status_code=202, responses=errors(409, 413, 503))
 def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: RunnerDep,
            doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2); its sampling gives N and the seed"),
            idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None) -> Accepted:
@@ -56,21 +56,29 @@ async def get_campaign(cid: str, store: StoreDep) -> CampaignOut:
     return campaign_out(store.get(_checked(cid)))
 
 
-_REPORT_LOCK = threading.Lock()
+# one lock per campaign whose report is being drawn: a second request for it waits for the first,
+# requests for other reports don't
+_DRAWING: dict[str, threading.Lock] = {}
+_DRAWING_GUARD = threading.Lock()
 
 
-@router.get("/{cid}/report.html", response_class=FileResponse, responses=ERRORS)
-def report(cid: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
-    """The self-contained HTML report of a succeeded campaign (drawn on first request, then kept)."""
-    from campaign.report import build  # matplotlib, only once a report is asked for
+@router.get("/{cid}/report.html", response_class=FileResponse, responses=errors(404, 409, 503))
+def report(cid: str, store: StoreDep, settings: SettingsDep, runner: RunnerDep) -> FileResponse:
+    """The self-contained HTML report of a succeeded campaign, drawn in a child process on first
+    request (its figures are bounded: ``campaign.report.MAX_ITEMS`` pairs and joints), then kept."""
     c = store.get(_checked(cid))
     if c.status is not Status.succeeded:
         raise NotReady(f"campaign {cid} is {c.status}; its report is drawn when it succeeds")
     folder = campaign_dir(settings, cid)
-    with _REPORT_LOCK:
+    with _DRAWING_GUARD:
+        lock = _DRAWING.setdefault(cid, threading.Lock())
+    with lock:
         if not (folder / "report.html").exists():
-            build(folder)
+            runner.offload.run("campaign.report:build", folder)   # matplotlib: in the child only
+    with _DRAWING_GUARD:
+        _DRAWING.pop(cid, None)
     return FileResponse(folder / "report.html", media_type="text/html")
+
 
 
 @router.get("/{cid}/{table}.parquet", response_class=FileResponse, responses=ERRORS)

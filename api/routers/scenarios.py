@@ -3,14 +3,14 @@ from typing import Any
 from fastapi import APIRouter, Body
 
 from api.deps import SettingsDep
-from api.schemas import ErrorOut, ValidationOut
+from api.schemas import ValidationOut, errors
 from scenario.schema import Scenario
 from scenario.validation import validate
 
-router = APIRouter(prefix="/scenarios", tags=["scenarios"])
+router = APIRouter(prefix="/scenarios", tags=["scenarios"], responses=errors())
 
 
-@router.post("/validate", responses={422: {"model": ErrorOut}})
+@router.post("/validate", responses=errors(413))
 def validate_scenario(settings: SettingsDep,
                       doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2)")) -> ValidationOut:
     """Check a scenario document; 422 lists every problem with its field path."""

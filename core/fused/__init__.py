@@ -8,6 +8,8 @@ constraint sets) run on the numpy path.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from core.fused.cache import cache_dir
@@ -23,16 +25,19 @@ RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", 
 # samples per parameter block: the block of 1e5 samples was 290 MB, built in 2 s (4 % of the run,
 # mostly first-touch page faults); 4096 rows (12 MB for the benchmark scenario) are reused warm
 CHUNK = 4096
+# with a stop check, blocks of this many samples: a fraction of a second each at the kernel's rate
+STOP_BLOCK = 128
 
 
-def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
+def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.ndarray],
+              check: Callable[[], None] | None = None) -> np.ndarray:
     """Run samples ``idx (M,)`` of the batch in the arrays of ``out``, in place.
 
     ``out`` maps the names of ``RUNNING`` to the running arrays of ``core.simulate`` (``t (B,)``,
     ``y (B, N, 13)`` holding the initial states, ``steps``, ``cl_min``/``cl_time (B, P)``, and
     ``release``/``f_max``/``m_max``/``drift (B, L + U)``, joints then bushings), initialised as
     that path initialises them. Returns the positions in ``idx`` that must be rerun by the numpy
-    path.
+    path. ``check()``, called before every block of samples, may raise to abandon the run.
     """
     from core.fused import layout, stepper  # here, not at import: the element modules import this package
     from core.fused.indexing import compiled
@@ -41,8 +46,11 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     status = np.zeros(params.batch, np.int64)
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
     w = None
-    for lo in range(0, len(idx), CHUNK):
-        rows = idx[lo:lo + CHUNK]
+    block = CHUNK if check is None else STOP_BLOCK
+    for lo in range(0, len(idx), block):
+        if check is not None:
+            check()
+        rows = idx[lo:lo + block]
         p, st = layout.build(model, params.take(rows))
         w = layout.work(model, st) if w is None else w
         args = (rows, p, st, w, o)

@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import duckdb
 import httpx
@@ -74,6 +75,13 @@ def test_submit_poll_download_and_survive_a_worker_and_a_service_kill(tmp_path, 
     k = duckdb.sql(f"select count(*) from read_parquet('{tmp_path / 'dl' / 'samples.parquet'}') where recontact"
                    ).fetchall()[0][0]
     assert k == reference.column("recontact").to_pylist().count(True)
+    # the report is drawn in a child process (SPEC 16): matplotlib's libraries are never mapped
+    # into the service, as they would be had it drawn the figures itself
+    r = httpx.get(f"http://127.0.0.1:{port}/campaigns/{cid}/report.html", headers={"Authorization": f"Bearer {TOKEN}"},
+                  timeout=120)
+    assert r.status_code == 200 and "Separation campaign" in r.text
+    maps = Path(f"/proc/{holder['proc'].pid}/maps").read_text()
+    assert "site-packages/numpy" in maps and "matplotlib" not in maps
 
     # the service killed mid-campaign, then restarted: the campaign resumes from its chunks
     doc2 = kickoff_campaign(samples=600, t_end=0.1, seed=8)

@@ -173,10 +173,12 @@ def test_every_error_is_json_with_detail(api):
     assert unknown.status_code == 404 and set(unknown.json()) == {"detail", "problems"}
     wrong = api.put("/campaigns", headers=AUTH)
     assert wrong.status_code == 405 and set(wrong.json()) == {"detail", "problems"}
+    assert wrong.headers["allow"] == "GET, POST"         # two routes share the path: both are named
+    assert api.put(f"/campaigns/{'0' * 32}", headers=AUTH).headers["allow"] == "DELETE, GET"
     empty = api.post("/campaigns", json=kickoff_campaign(samples=10), headers={**AUTH, "Idempotency-Key": ""})
     assert empty.status_code == 422 and any("idempotency" in p["field"] for p in empty.json()["problems"])
     bad = api.post("/campaigns", content=b"{not json", headers={**AUTH, "Content-Type": "application/json"})
-    assert bad.status_code in (400, 422) and "detail" in bad.json()
+    assert bad.status_code == 422 and "detail" in bad.json()
 
 
 def test_an_internal_error_is_json_too(tmp_path, client):
@@ -211,6 +213,8 @@ def test_limits_and_malformed_bodies_are_422(api):
         {"field": "sampling.samples", "message": "6000 is over the limit of 5000"}]
     r = api.post("/campaigns", content=b"{not json", headers={**AUTH, "content-type": "application/json"})
     assert r.status_code == 422
+    r = api.post("/campaigns", content=b"\xff\xd0{", headers={**AUTH, "content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["problems"] == [{"field": "body", "message": "the body is not a JSON document"}]
     r = api.post("/campaigns", json=[1, 2], headers=AUTH)
     assert r.status_code == 422 and r.json()["problems"][0]["field"] == "body"
     assert api.post("/scenarios/validate", json=kickoff_campaign(), headers=AUTH).json()["valid"] is True

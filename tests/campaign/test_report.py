@@ -75,3 +75,30 @@ def test_report_and_simulate_plot_from_the_cli(report, tmp_path, capsys):
     assert main(["simulate", str(path), "--out", str(tmp_path / "sim"), "--plot"]) == 0
     png = tmp_path / "sim" / "histories_j.png"
     assert png.read_bytes()[:4] == b"\x89PNG" and image.imread(png).shape[1] >= 400
+
+
+def test_a_report_draws_only_the_most_critical_joints_and_names_the_rest(tmp_path):
+    """The bound that keeps a 500-body report small, on lea_pusher's two joints with room for one:
+    the joint drawn is the one with the larger 3-sigma force in summary.parquet (neither has a
+    limit), the other is named, not drawn; with room for both, both are drawn."""
+    from campaign.compute import InProcess
+    from jettison import examples
+    from scenario.validation import load
+    sc = load(examples.path("lea_pusher.yaml"))
+    sc = sc.model_copy(update={"sampling": sc.sampling.model_copy(update={"samples": 30})})
+    driver.run(sc, tmp_path, InProcess(), chunk_size=30)
+    summ = pd.read_parquet(tmp_path / "summary.parquet").set_index("metric")
+    force = {j.name: float(summ.loc[f"joint_force_max.{j.name}", "p99_865"]) for j in sc.joints}
+    top, other = sorted(force, key=force.get, reverse=True)
+    assert force[top] > 1.01 * force[other]              # the ranking is not a tie decided by rounding
+    text = build(tmp_path, max_items=1).read_text()
+    drawn = {p.stem for p in (tmp_path / "report").glob("*.png")}
+    assert f"loads_{top}" in drawn and f"histories_{top}" in drawn
+    assert f"loads_{other}" not in drawn and f"histories_{other}" not in drawn
+    assert "1 more joints not drawn" in text and f": {other}</p>" in text
+    assert f"3-sigma (p99.865) force {other}" not in text
+    for p in (tmp_path / "report").glob("*.png"):
+        p.unlink()
+    text = build(tmp_path, max_items=2).read_text()
+    assert {f"loads_{top}", f"loads_{other}"} <= {p.stem for p in (tmp_path / "report").glob("*.png")}
+    assert "not drawn" not in text

@@ -5,7 +5,7 @@ import pytest
 from scipy import stats
 from scipy.stats import qmc
 
-from campaign.sampling import SOBOL_KEY, Design, offset_of
+from campaign.sampling import SOBOL_KEY, Design, offset_of, permute
 from scenario.problems import ScenarioError
 from scenario.schema import Bernoulli, Choice, Lognormal, Normal, Triangular, Uniform
 from scenario.validation import validate
@@ -106,6 +106,37 @@ def test_lhs_puts_one_sample_in_every_stratum():
     for t, nominal in (("bodies.b.mass", 400.0), ("bodies.a.mass", 1000.0)):
         strata = np.floor((x[t] - nominal) * (n - 1)).astype(int)
         assert sorted(strata) == list(range(n - 1))
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 255, 256, 257, 1000, 65537])
+def test_lhs_strata_are_a_permutation_of_every_size(n):
+    """A bijection of 0 .. n - 1 whatever n (cycle-walking on 2^(2h) >= n values), different per
+    dimension and per seed, and not the identity."""
+    p = permute(np.arange(n), n, 3, 0)
+    assert sorted(p.tolist()) == list(range(n))
+    if n >= 255:
+        q, r = permute(np.arange(n), n, 3, 1), permute(np.arange(n), n, 4, 0)
+        for other in (q, r, np.arange(n)):
+            assert np.mean(p == other) < 0.02 and abs(np.corrcoef(p, other)[0, 1]) < 0.2
+
+
+def test_lhs_inputs_of_a_chunk_cost_memory_of_the_chunk_not_of_the_design():
+    """16 dispersions x 10^7 samples once cost a 640 MB strata table on every worker (int32); here
+    6 x 10^7 would have cost 240 MB, and the strata of 1000 samples are now computed alone
+    (tracemalloc counts numpy's buffers)."""
+    import tracemalloc
+    targets = ["bodies.b.mass", "bodies.a.mass", "forces.kick.preload", "forces.kick.stiffness", "joints.j.release.at",
+               "bodies.b.cg[0]"]
+    design = _design([{"target": t, "distribution": "uniform", "low": 0, "high": 1} for t in targets],
+                     method="lhs", samples=10**7)
+    tracemalloc.start()
+    try:
+        x = design.inputs(np.arange(5_000_000, 5_001_000))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(x["bodies.b.mass"]) == 1000
+    assert peak < 20e6          # 1000 x 16 draws and their temporaries: a few MB; the table was 640 MB
 
 
 @pytest.mark.parametrize("change, where, message", [

@@ -36,8 +36,8 @@ def both(model, params, history=(), handed_back=()):
     import core.fused
     real, seen = core.fused.integrate, []
 
-    def spy(model, params, idx, out):
-        deferred = real(model, params, idx, out)
+    def spy(model, params, idx, out, check=None):
+        deferred = real(model, params, idx, out, check)
         seen.extend(idx[deferred].tolist())
         return deferred
 

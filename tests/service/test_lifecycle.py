@@ -16,6 +16,7 @@ ALLOWED = {
     (Status.running, Event.fail): (Status.failed, (Release(),)),
     (Status.running, Event.cancel): (Status.cancelled, (Release(),)),
     (Status.running, Event.requeue): (Status.queued, ()),
+    (Status.failed, Event.retry): (Status.queued, ()),
 }
 
 
@@ -28,8 +29,10 @@ def test_every_pair_of_status_and_event(status, event):
             transition(status, event)
 
 
-def test_finished_states_take_no_event():
+def test_finished_states_take_no_event_but_a_failed_campaigns_retry():
     for status, event in itertools.product(FINISHED, Event):
+        if (status, event) == (Status.failed, Event.retry):
+            continue
         with pytest.raises(InvalidTransition):
             transition(status, event)
 
@@ -78,7 +81,7 @@ class _Chunks:
     def __init__(self):
         self.cancelled = 0
 
-    def cancel(self):
+    def stop(self):
         self.cancelled += 1
 
 
