@@ -160,8 +160,8 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | Sequenc
     history_samples : batch positions whose history points are recorded.
     engine : ``numpy`` (the reference loop below), or ``numba`` (the compiled kernel of
         ``core.fused``); ``auto``, the default, is the kernel today (the name leaves the choice to
-        the library). The kernel does not record histories: history samples, and the samples the
-        kernel hands back, run on the numpy path.
+        the library). The kernel records the history samples' points as the numpy path does;
+        the samples it hands back run on the numpy path, histories included.
     should_stop : asked between steps (numpy) and between blocks of samples (the kernel, a
         fraction of a second each); when it answers True, :class:`Stopped` is raised. It is
         called often: a probe that costs more than a microsecond should throttle itself.
@@ -173,15 +173,28 @@ def simulate(model: Model, params: Params, history_samples: np.ndarray | Sequenc
     if engine == "numpy":
         _integrate(run, should_stop)
         return _result(run)
-    rest = np.setdiff1d(np.arange(run.B), hist)
+    every = np.arange(run.B)
     arrays = {name: getattr(run, name) for name in fused.RUNNING}
-    deferred = rest[fused.integrate(model, params, rest, arrays, _stop_check(should_stop))] if len(rest) else rest
-    redo = np.union1d(hist, deferred)
+    deferred, points = fused.integrate(model, params, every, arrays, _stop_check(should_stop), run.hist_mask)
+    _kernel_history(run, points)
+    redo = every[deferred]
     if len(redo):
-        sub = _Run(model, params.take(redo), np.searchsorted(redo, hist))
+        sub = _Run(model, params.take(redo), np.flatnonzero(np.isin(redo, hist)))
         _integrate(sub, should_stop)
         run.absorb(redo, sub)
     return _result(run)
+
+
+def _kernel_history(run: _Run, points: dict[str, np.ndarray]) -> None:
+    """The kernel's recorded points as ``run.history`` holds them (inertial, as ``_record``)."""
+    if len(points["t"]):
+        h, rows = run.history, points["sample"]
+        h.sample.append(rows)
+        h.t.append(points["t"])
+        h.y.append(inertial(points["y"], points["t"], points["frame"], run.params["stack_velocity"][rows]))
+        h.joint_force.append(points["force"])
+        h.joint_moment.append(points["moment"])
+        h.clearance.append(points["clearance"])
 
 
 def _stop_check(should_stop: Callable[[], bool] | None) -> Callable[[], None] | None:

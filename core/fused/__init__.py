@@ -30,14 +30,18 @@ STOP_BLOCK = 128
 
 
 def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.ndarray],
-              check: Callable[[], None] | None = None) -> np.ndarray:
+              check: Callable[[], None] | None = None,
+              history: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Run samples ``idx (M,)`` of the batch in the arrays of ``out``, in place.
 
     ``out`` maps the names of ``RUNNING`` to the running arrays of ``core.simulate`` (``t (B,)``,
     ``y (B, N, 13)`` holding the initial states, ``steps``, ``cl_min``/``cl_time (B, P)``, and
     ``release``/``f_max``/``m_max``/``drift (B, L + U)``, joints then bushings), initialised as
-    that path initialises them. Returns the positions in ``idx`` that must be rerun by the numpy
-    path. ``check()``, called before every block of samples, may raise to abandon the run.
+    that path initialises them. ``history (B,)`` marks the samples whose history points are
+    recorded. Returns the positions in ``idx`` that must be rerun by the numpy path, and the
+    recorded points (``stepper.Hist``'s fields but ``on`` and ``n``, ``(k, ...)`` in record
+    order, the handed-back samples' points left out). ``check()``, called before every block
+    of samples, may raise to abandon the run.
     """
     from core.fused import layout, stepper  # here, not at import: the element modules import this package
     from core.fused.indexing import compiled
@@ -45,6 +49,7 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     idx = np.ascontiguousarray(idx, np.int64)
     status = np.zeros(params.batch, np.int64)
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
+    hist = _history_buffers(model, params.batch, idx, history)
     w = None
     block = CHUNK if check is None else STOP_BLOCK
     for lo in range(0, len(idx), block):
@@ -53,6 +58,22 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
         rows = idx[lo:lo + block]
         p, st = layout.build(model, params.take(rows))
         w = layout.work(model, st) if w is None else w
-        args = (rows, p, st, w, o)
+        args = (rows, p, st, w, o, hist)
         compiled(stepper.run, *args)(*args)
-    return np.flatnonzero(status[idx] == stepper.DEFER)
+    deferred = np.flatnonzero(status[idx] == stepper.DEFER)
+    n = int(hist.n[0])
+    kept = ~np.isin(hist.sample[:n], idx[deferred])
+    return deferred, {name: getattr(hist, name)[:n][kept] for name in stepper.Hist._fields if name not in ("on", "n")}
+
+
+def _history_buffers(model: Model, B: int, idx: np.ndarray, history: np.ndarray | None):
+    """Empty ``stepper.Hist`` buffers for the history samples among ``idx``: a sample records at
+    most one point per history interval, plus the first and the last."""
+    from core.fused import stepper
+
+    on = np.zeros(B, np.bool_) if history is None else np.ascontiguousarray(history, np.bool_)
+    H = int(on[idx].sum()) * (int(np.ceil(model.t_end / model.history_dt)) + 2)
+    J = model.n_joint + len(model.bushing_names)
+    return stepper.Hist(on=on, n=np.zeros(1, np.int64), sample=np.zeros(H, np.int64), t=np.zeros(H),
+                        y=np.zeros((H, model.n_body, 13)), frame=np.zeros((H, 3)), force=np.zeros((H, J)),
+                        moment=np.zeros((H, J)), clearance=np.zeros((H, model.clearance.n_pair)))

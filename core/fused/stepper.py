@@ -70,6 +70,11 @@ from core.thrusters import (
 Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift",
                          "drift_rot", "work", "frame"])
 
+# the recorded history points of the history samples (``on (B,)``), appended as they are recorded:
+# ``n (1,)`` rows so far, ``sample (H,)``, ``t (H,)``, ``y (H, N, 13)`` and ``frame (H, 3)`` in the
+# engines' frame, ``force``/``moment (H, L + U)`` joints then bushings, ``clearance (H, P)``
+Hist = namedtuple("Hist", ["on", "n", "sample", "t", "y", "frame", "force", "moment", "clearance"])
+
 DONE, DEFER = 0, 2
 INF = math.inf
 _C, _A, _B, _S = RK4.c, RK4.a, RK4.b, len(RK4.c)
@@ -322,6 +327,32 @@ def metrics(t, y, p, st, w, a, cl, tally):
 
 
 @njit(**JIT)
+def record(b, t, y, p, st, w, m, a, cl, hist):
+    """``core.simulate._record`` for sample b at a history time: its state, loads and clearances."""
+    if not hist.on[b] or hist.n[0] >= hist.t.shape[0]:
+        return
+    r = hist.n[0]
+    hist.n[0] = r + 1
+    hist.sample[r] = b
+    hist.t[r] = t
+    _copy2(hist.y[r], y)
+    for i in range(3):
+        hist.frame[r, i] = m[st[M_FRAME] + i]
+    L = st[N_JOINT]
+    for j in range(L):
+        hist.force[r, j] = a[st[A_JF] + j]
+        hist.moment[r, j] = a[st[A_JM] + j]
+    for u in range(st[N_BUSHING]):
+        hist.force[r, L + u] = a[st[A_BF] + u]
+        hist.moment[r, L + u] = a[st[A_BM] + u]
+    if st[N_PAIR]:
+        kin.kinematics(y, st, w)
+        distance.evaluate(y, p, st, w, cl)
+        for q in range(st[N_PAIR]):
+            hist.clearance[r, q] = cl[q]
+
+
+@njit(**JIT)
 def next_history(t, next_hist, p, st):
     if t >= next_hist - const(p, st, C_TOL):
         hdt = const(p, st, C_HISTORY_DT)
@@ -407,7 +438,7 @@ def initial_mode(p, st, m):
 
 
 @njit(**JIT)
-def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
+def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
     """Integrate sample b (parameter row ``p``) from ``out.y[b]`` to t_end; DONE or DEFER.
 
     ``A (3, n_a)``: aux of the current state, the step's end and the trials; ``E (3, n_ev)``:
@@ -428,6 +459,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
     ok = end_eval(t, y, k, p, st, w, m, a, ev)
     ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
     metrics(t, y, p, st, w, a, cl, tally)
+    record(b, t, y, p, st, w, m, a, cl, hist)
     next_hist = next_history(t, 0.0, p, st)
     steps = 0
     n = ev.shape[0]
@@ -473,6 +505,8 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
             ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
         else:       # after a quiet step only (core.simulate._recentre)
             recentre(y, p, st, m)
+        if t >= next_hist - tol:
+            record(b, t, y, p, st, w, m, a, cl, hist)
         next_hist = next_history(t, next_hist, p, st)
     out.t[b] = t
     _copy2(out.y[b], y)
@@ -483,9 +517,10 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl):
 
 
 @njit(**ALLOCATING)
-def run(idx, P, st, w, out):
+def run(idx, P, st, w, out, hist):
     """Sample ``idx[i]`` of ``out`` from parameter row ``P[i]``, for every i, with the work buffer
-    ``w`` (``layout.work``); ``out.status`` gets DONE or DEFER per sample."""
+    ``w`` (``layout.work``); ``out.status`` gets DONE or DEFER per sample, and the samples of
+    ``hist.on`` their history points in ``hist``."""
     N, n = st[N_BODY], st[N_EVENT]
     m = np.zeros(st[N_M])
     A, E = np.zeros((3, st[N_A])), np.zeros((3, n))
@@ -494,4 +529,4 @@ def run(idx, P, st, w, out):
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
     for i in range(idx.shape[0]):
         b = idx[i]
-        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl)
+        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, hist)

@@ -5,5 +5,5 @@ import pytest
 
 @pytest.fixture(params=("numpy", "numba"))
 def engine(request):
-    """Each test that reads no history runs on both engines (a history sample is always numpy's)."""
+    """Each test that takes it runs on both engines (the kernel records histories too)."""
     return request.param

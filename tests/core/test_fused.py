@@ -36,10 +36,10 @@ def both(model, params, history=(), handed_back=()):
     import core.fused
     real, seen = core.fused.integrate, []
 
-    def spy(model, params, idx, out, check=None):
-        deferred = real(model, params, idx, out, check)
+    def spy(model, params, idx, out, check=None, history=None):
+        deferred, points = real(model, params, idx, out, check, history)
         seen.extend(idx[deferred].tolist())
-        return deferred
+        return deferred, points
 
     core.fused.integrate = spy
     try:
@@ -160,17 +160,30 @@ def test_samples_handed_back_keep_the_reference_semantics():
     assert fast.status.tolist() == [0, 1, 0] and "non-finite" in fast.error[1]
 
 
-def test_history_samples_run_on_the_reference_path():
-    """History rows come from the numpy path (the kernel records none), mapped to their batch
-    positions; the other samples' results do not depend on which samples were recorded."""
-    sc = load(examples.path("stage_skirt.yaml"))
+def _points(h):
+    """A history's points in (sample, t) order (the engines record them in different orders)."""
+    order = np.lexsort((np.concatenate(h.t), np.concatenate(h.sample)))
+    return {name: np.concatenate(getattr(h, name))[order]
+            for name in ("sample", "t", "y", "joint_force", "joint_moment", "clearance")}
+
+
+@pytest.mark.parametrize("name", ["stage_skirt.yaml", "lea_pusher.yaml", "lea_hypersonic.yaml"])
+def test_the_kernel_records_the_histories_of_the_numpy_path(name):
+    """History points recorded by the kernel: the same instants (to 1e-12 s), states, joint loads
+    and clearances as the numpy path's to 1e-9, for the samples asked and no other; the samples'
+    results are those of a run that records nothing."""
+    sc = load(examples.path(name))
     model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(6)), 6)
     fast, ref = both(model, params, history=[4, 1])
     assert_same(fast, ref)
-    for name in ("sample", "t", "y", "joint_force", "clearance"):
-        np.testing.assert_allclose(np.concatenate(getattr(fast.history, name)),
-                                   np.concatenate(getattr(ref.history, name)), rtol=1e-12, atol=1e-12)
-    assert set(np.concatenate(fast.history.sample).tolist()) == {1, 4}
+    assert_same(simulate(model, params, engine="numba"), ref)
+    got, want = _points(fast.history), _points(ref.history)
+    np.testing.assert_array_equal(got["sample"], want["sample"])
+    assert set(got["sample"].tolist()) == {1, 4} and len(got["t"]) > 20
+    np.testing.assert_allclose(got["t"], want["t"], rtol=0, atol=1e-12)
+    for field in ("y", "joint_force", "joint_moment", "clearance"):
+        scale = max(1.0, float(np.abs(want[field]).max(initial=0.0)))
+        np.testing.assert_allclose(got[field], want[field], rtol=1e-9, atol=1e-9 * scale, err_msg=field)
 
 
 def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
@@ -185,7 +198,7 @@ def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
     monkeypatch.setattr(core.fused, "CHUNK", 2)
     rows = np.array([0, 2, 3, 6])
     run = _Run(model, params, np.zeros(0, int))
-    deferred = core.fused.integrate(model, params, rows, {name: getattr(run, name) for name in core.fused.RUNNING})
+    deferred, _ = core.fused.integrate(model, params, rows, {name: getattr(run, name) for name in core.fused.RUNNING})
     assert deferred.tolist() == []
     np.testing.assert_array_equal(run.steps[rows], ref.steps[rows])
     y = inertial(run.y[rows], run.t[rows], run.frame[rows], params["stack_velocity"][rows])   # the engines' frame
