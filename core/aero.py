@@ -16,6 +16,7 @@ import numpy as np
 
 from core import atmosphere
 from core import quaternion as quat
+from core.atmosphere import Tabulated
 from core.bodies import Kinematics
 from core.loads import Loads
 from core.tables import grid_interp
@@ -41,8 +42,9 @@ class AeroModel:
     free: tuple[Table | None, ...]     # (A,)
     interaction: tuple[Table | None, ...]
     relative_to: np.ndarray            # (A,) body index, -1 without interaction
-    atmosphere: str                    # us1976 | constant | none
+    atmosphere: str                    # us1976 | constant | nrlmsise00 | none
     radial: bool                       # altitude from |r| (point_mass, j2) or along ``up``
+    table: Tabulated | None = None     # nrlmsise00's density and sound against altitude
 
 
 class FlightState(dict):
@@ -61,6 +63,8 @@ def flight_state(kin: Kinematics, model: AeroModel, params) -> FlightState:
     speed = np.linalg.norm(v_B, axis=-1)
     if model.atmosphere == "us1976":
         _, _, rho, a = atmosphere.us1976(altitude(kin, model, params))
+    elif model.table is not None:
+        rho, a = atmosphere.tabulated(altitude(kin, model, params), model.table)
     else:
         rho = np.broadcast_to(params["atm_density"][:, None], speed.shape)
         a = np.broadcast_to(params["atm_sound"][:, None], speed.shape)

@@ -1,4 +1,5 @@
-"""The 1976 US Standard Atmosphere (0 to 86 km geometric) and a constant atmosphere, vectorised.
+"""The 1976 US Standard Atmosphere (0 to 86 km geometric), a constant atmosphere and a tabulated
+one (NRLMSISE-00, tabulated by ``scenario.compile_aero``), vectorised.
 
 Geometric altitude ``z`` is converted to geopotential ``H = r0 z / (r0 + z)`` (r0 = 6356.766 km);
 temperature is piecewise linear in H over the seven layers of the standard, pressure follows the
@@ -7,6 +8,8 @@ geopotential (86 km geometric) the last layer is extended isothermally.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,3 +51,25 @@ def us1976(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     p = _pressure_in_layer(_P[k], _T[k], _L[k], dH)
     rho = p / (R_AIR * T)
     return T, p, rho, np.sqrt(GAMMA * R_AIR * T)
+
+
+@dataclass(frozen=True)
+class Tabulated:
+    """Density and speed of sound against geometric altitude on the uniform grid
+    ``z_i = i * step`` (m), ``i = 0 .. G - 1``: ``log_density (G,)`` (ln kg/m^3) and ``sound (G,)``
+    (m/s). Between nodes the log of density and the speed of sound are linear (density falls
+    exponentially, a factor e in 6-60 km: on a 250 m grid this is within 1e-4 of the model);
+    outside the grid the end values hold."""
+
+    step: int
+    log_density: np.ndarray
+    sound: np.ndarray
+
+
+def tabulated(z: np.ndarray, table: Tabulated) -> tuple[np.ndarray, np.ndarray]:
+    """Density (kg/m^3) and speed of sound (m/s) at geometric ``z (...)`` from ``table``."""
+    x = np.clip(np.asarray(z, float) / table.step, 0.0, len(table.sound) - 1.0)
+    i = np.minimum(np.floor(x).astype(int), len(table.sound) - 2)
+    f = x - i
+    lr = table.log_density[i] + f * (table.log_density[i + 1] - table.log_density[i])
+    return np.exp(lr), table.sound[i] + f * (table.sound[i + 1] - table.sound[i])

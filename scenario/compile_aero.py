@@ -8,12 +8,37 @@ equatorial radius of WGS 84) with point_mass/j2 gravity.
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
+
 import numpy as np
 
 from core.aero import COEFFICIENTS, AeroModel, Table
+from core.atmosphere import GAMMA, R_AIR, Tabulated
 from scenario.schema import Scenario
 
 EARTH_RADIUS = 6_378_137.0
+
+
+# NRLMSISE-00 is tabulated from the ground to 1000 km every 250 m (4001 points, 5 ms of pymsis)
+MSIS_STEP, MSIS_TOP = 250, 1_000_000
+
+
+def nrlmsise00(atm) -> Tabulated:
+    """NRLMSISE-00 (pymsis, ``version=0``) at ``atm``'s place, instant and indices, tabulated
+    against geometric altitude; the speed of sound is ``sqrt(gamma R T)`` with the model's
+    temperature and the air constants of ``core.atmosphere`` (above about 90 km the mean molar
+    mass falls and this under-estimates it, by 10 % at 200 km: Mach numbers there matter little)."""
+    import pymsis  # only for a scenario that asks for it
+
+    z = np.arange(0, MSIS_TOP + MSIS_STEP, MSIS_STEP, dtype=float)
+    when = datetime.fromisoformat(atm.date)
+    if when.tzinfo is not None:
+        when = when.astimezone(UTC).replace(tzinfo=None)
+    out = pymsis.calculate(np.datetime64(when), atm.longitude,
+                           atm.latitude, z / 1000.0, f107s=atm.f107, f107as=atm.f107a, aps=[[atm.ap] * 7], version=0)
+    out = np.asarray(out).reshape(len(z), -1)
+    rho, temperature = out[:, pymsis.Variable.MASS_DENSITY], out[:, pymsis.Variable.TEMPERATURE]
+    return Tabulated(MSIS_STEP, np.log(rho), np.sqrt(GAMMA * R_AIR * temperature))
 
 
 def table(t) -> Table | None:
@@ -55,6 +80,7 @@ def compile_aero(sc: Scenario, V, P: dict, body_index: dict[str, int]) -> AeroMo
         P["atm_density"] = V.num("environment.atmosphere.density", env.atmosphere.density)
         P["atm_sound"] = V.num("environment.atmosphere.speed_of_sound", env.atmosphere.speed_of_sound)
     return AeroModel(
+        table=nrlmsise00(env.atmosphere) if env.atmosphere.model == "nrlmsise00" else None,
         bodies=np.array([body_index[b.name] for b in bodies], int),
         free=tuple(table(b.aero.free) for b in bodies),
         interaction=tuple(table(b.aero.interaction) for b in bodies),

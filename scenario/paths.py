@@ -87,6 +87,10 @@ def path_problems(sc: Scenario) -> list[Problem]:
         if d.target.rsplit(".", 1)[-1] in _STRUCTURAL and d.target in known:
             out.append(Problem(where, f"{d.target!r} sets the model's structure and cannot be dispersed"))
             continue
+        if d.target.startswith("environment.atmosphere.") and sc.environment.atmosphere.model == "nrlmsise00":
+            out.append(Problem(where, f"{d.target!r}: NRLMSISE-00 is tabulated once for the campaign from its"
+                               " inputs, which cannot be dispersed"))
+            continue
         if _TABLE_ENTRY.search(d.target + "."):
             out.append(Problem(where, f"{d.target!r}: aero tables are dispersed through their multipliers"
                                " (aero.free.scale, aero.free.<coefficient>.scale, aero.interaction.scale)"))

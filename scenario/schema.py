@@ -6,6 +6,7 @@ whole document (names resolve, no duplicates, step limits) live in ``scenario.va
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
@@ -124,7 +125,33 @@ class AtmosphereConstant(Strict):
     speed_of_sound: Positive
 
 
-Atmosphere = Annotated[AtmosphereNone | AtmosphereUS1976 | AtmosphereConstant,
+def _iso_date(v):
+    """A UTC instant as ISO 8601 text (YAML reads an unquoted timestamp as a datetime)."""
+    if isinstance(v, datetime):
+        v = v.isoformat()
+    if isinstance(v, str):
+        try:
+            datetime.fromisoformat(v)
+        except ValueError:
+            raise ValueError(f"{v!r} is not an ISO 8601 date and time (e.g. 2026-03-20T12:00:00)") from None
+    return v
+
+
+class AtmosphereNRLMSISE00(Strict):
+    """NRLMSISE-00 through pymsis (``version=0``), tabulated at compile time against altitude at
+    the given place and instant: the solar and geomagnetic indices are the user's, nothing is
+    downloaded."""
+
+    model: Literal["nrlmsise00"]
+    f107: NonNegative                  # sfu, daily F10.7 of the previous day
+    f107a: NonNegative                 # sfu, 81-day average centred on the date
+    ap: NonNegative                    # daily geomagnetic Ap
+    date: Annotated[str, BeforeValidator(_iso_date)]      # UTC
+    latitude: Annotated[float, Field(ge=-90, le=90)] = 0.0    # deg, geodetic
+    longitude: Annotated[float, Field(ge=-180, le=360)] = 0.0  # deg east
+
+
+Atmosphere = Annotated[AtmosphereNone | AtmosphereUS1976 | AtmosphereConstant | AtmosphereNRLMSISE00,
                        Field(discriminator="model")]
 
 

@@ -24,7 +24,7 @@ MAX_STEPS = 1_000_000
 MAX_SAMPLES = 10_000_000
 
 _TAGS = {"spring", "pusher", "bushing", "thruster", "ring", "sphere", "capsule", "tube", "none",
-         "uniform", "point_mass", "j2", "us1976", "constant", "normal", "triangular", "lognormal",
+         "uniform", "point_mass", "j2", "us1976", "constant", "nrlmsise00", "normal", "triangular", "lognormal",
          "bernoulli", "choice"}
 
 

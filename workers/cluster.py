@@ -76,6 +76,7 @@ class Executor:
         :class:`~campaign.compute.Cancelled` once :meth:`stop` was called."""
         if not tasks:
             return
+        self._raise_if_stopped()
         event = self._event(plan.campaign_id)
         # one scatter per plan for the whole campaign: subset simulation maps once per level, and a
         # plan scattered again under the same (hashed) key while the last one is being released
@@ -105,8 +106,9 @@ class Executor:
         """Stop the campaign's work now, running chunks included (cancel, delete, shutdown); the
         iterators of :meth:`map` and :meth:`call` then raise :class:`~campaign.compute.Cancelled`."""
         self._stopped = True
+        busy = bool(self._futures)
         self.cancel()
-        for name in self._events:
+        for name in self._events if busy else ():     # a finished campaign leaves no event behind
             Event(name, client=self.client).set()
 
     def call(self, fn, *args):
@@ -130,8 +132,6 @@ class Executor:
         if name not in self._events:
             self._events.add(name)
             Event(name, client=self.client).clear()
-        if self._stopped:
-            Event(name, client=self.client).set()
         return name
 
     def _raise_if_stopped(self) -> None:

@@ -8,6 +8,7 @@ constraint sets) run on the numpy path.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -25,8 +26,10 @@ RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", 
 # samples per parameter block: the block of 1e5 samples was 290 MB, built in 2 s (4 % of the run,
 # mostly first-touch page faults); 4096 rows (12 MB for the benchmark scenario) are reused warm
 CHUNK = 4096
-# with a stop check, blocks of this many samples: a fraction of a second each at the kernel's rate
-STOP_BLOCK = 128
+# with a stop check, blocks of samples that take about this long (s): the first block is one
+# sample, the next ones sized by the rate so far (a sample of a 20 s kick-off takes 40 ms, one of
+# a 2 s one 0.5 ms), so a stop is seen within a block and a sample
+STOP_SECONDS = 0.1
 
 
 def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.ndarray],
@@ -41,7 +44,7 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     recorded. Returns the positions in ``idx`` that must be rerun by the numpy path, and the
     recorded points (``stepper.Hist``'s fields but ``on`` and ``n``, ``(k, ...)`` in record
     order, the handed-back samples' points left out). ``check()``, called before every block
-    of samples, may raise to abandon the run.
+    of samples (blocks of about ``STOP_SECONDS`` with a check), may raise to abandon the run.
     """
     from core.fused import layout, stepper  # here, not at import: the element modules import this package
     from core.fused.indexing import compiled
@@ -51,15 +54,21 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
     hist = _history_buffers(model, params.batch, idx, history)
     w = None
-    block = CHUNK if check is None else STOP_BLOCK
-    for lo in range(0, len(idx), block):
+    lo, block = 0, CHUNK if check is None else 1
+    while lo < len(idx):
         if check is not None:
             check()
         rows = idx[lo:lo + block]
         p, st = layout.build(model, params.take(rows))
         w = layout.work(model, st) if w is None else w
         args = (rows, p, st, w, o, hist)
-        compiled(stepper.run, *args)(*args)
+        kernel = compiled(stepper.run, *args)
+        start = time.perf_counter()
+        kernel(*args)
+        lo += len(rows)
+        if check is not None:
+            per_sample = (time.perf_counter() - start) / len(rows)
+            block = int(min(CHUNK, max(1.0, STOP_SECONDS / max(per_sample, 1e-9))))
     deferred = np.flatnonzero(status[idx] == stepper.DEFER)
     n = int(hist.n[0])
     kept = ~np.isin(hist.sample[:n], idx[deferred])

@@ -20,17 +20,19 @@ from core.fused.vec import JIT, SMALL, add_to, at, cross, dot, mul, mul_t, norm,
 
 DEG = 180.0 / math.pi
 AXES = FLIGHT_AXES + POSE_AXES        # a table axis' code is its position here
-ATMOSPHERE = {"constant": 1, "us1976": 2}
+ATMOSPHERE = {"constant": 1, "us1976": 2, "nrlmsise00": 3}
 
 
 def tables(model) -> tuple[list, list, np.ndarray]:
     """The aero tables of ``model``: per aero body its free and interaction table number (-1:
     none), the descriptor of each table (axis count, values offset, then code, length and grid
-    offset per axis; offsets into the table block) and the table block (grids, C-order values)."""
+    offset per axis; offsets into the table block) and the table block: a tabulated atmosphere's
+    log densities and speeds of sound first, then the tables' grids and C-order values."""
     ids: list[list[int]] = []
     desc: list[list[int]] = []
-    block: list[np.ndarray] = []
-    size = 0
+    atm = model.aero.table if model.aero else None
+    block: list[np.ndarray] = [] if atm is None else [atm.log_density, atm.sound]
+    size = 0 if atm is None else 2 * len(atm.sound)
     for group in (model.aero.free, model.aero.interaction) if model.aero else ():
         col = []
         for t in group:
@@ -66,6 +68,9 @@ _A = lambda d: d.A  # noqa: E731
 N_AERO = header.count("aero", "N_AERO", lambda model, d: d.A)
 ATM = header.count("aero", "ATMOSPHERE", lambda model, d: ATMOSPHERE.get(model.aero.atmosphere, 0) if model.aero else 0)
 RADIAL = header.count("aero", "RADIAL", lambda model, d: int(bool(model.aero and model.aero.radial)))
+ATM_POINTS = header.count("aero", "ATM_POINTS",
+                          lambda model, d: len(model.aero.table.sound) if model.aero and model.aero.table else 0)
+ATM_STEP = header.count("aero", "ATM_STEP", lambda model, d: model.aero.table.step if model.aero and model.aero.table else 0)
 P_AE_AREA = header.param("aero", "aero_area", ("A",), "m2", optional=True)
 P_AE_LEN = header.param("aero", "aero_length", ("A",), "m", optional=True)
 P_AE_POINT = header.param("aero", "aero_point", ("A", 3), "m", optional=True)
@@ -108,14 +113,26 @@ def us1976(z):
 
 
 @njit(**SMALL)
+def tabulated(z, st, w):
+    """Density and speed of sound at geometric altitude z (``core.atmosphere.tabulated``), from
+    the table at the head of the tables block."""
+    G, base = st[ATM_POINTS], st[W_TAB]
+    x = min(max(z / st[ATM_STEP], 0.0), G - 1.0)
+    i = min(int(math.floor(x)), G - 2)
+    f = x - i
+    lr = w[base + i] + f * (w[base + i + 1] - w[base + i])
+    return math.exp(lr), w[base + G + i] + f * (w[base + G + i + 1] - w[base + G + i])
+
+
+@njit(**SMALL)
 def flight_state(t, y, p, st, w, m, n):
     """Mach, alpha and beta (deg) and dynamic pressure of body n into ``w[W_FS + 4 n]``."""
     v_B = mul_t(w, st[W_R] + 9 * n, inertial_velocity(y, p, st, n))
     speed = norm(v_B)
-    if st[ATM] == 2:
+    if st[ATM] >= 2:
         r = inertial_position(y, p, st, m, n, t)
         alt = norm(r) - p[st[P_AE_RE]] if st[RADIAL] else p[st[P_AE_ALT0]] + dot(r, at(p, st[P_AE_UP]))
-        rho, a = us1976(alt)
+        rho, a = us1976(alt) if st[ATM] == 2 else tabulated(alt, st, w)
     else:
         rho, a = p[st[P_ATM_RHO]], p[st[P_ATM_A]]
     o = st[W_FS] + 4 * n

@@ -44,7 +44,9 @@ def test_cancel_and_delete_stop_running_chunks_within_5_s(tmp_path, client, how)
             assert c.post(f"/campaigns/{cid}/cancel", headers=AUTH).status_code == 202
         else:
             assert c.delete(f"/campaigns/{cid}", headers=AUTH).status_code == 204
-        assert workers_free_after(client, t0) < LIMIT
+        free = workers_free_after(client, t0)
+        print(f"workers free after {free:.2f} s")
+        assert free < LIMIT
         while time.monotonic() - t0 < LIMIT:
             if how == "cancel" and status(c, cid)["status"] == "cancelled":
                 break

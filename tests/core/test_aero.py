@@ -164,3 +164,99 @@ def test_bad_tables_name_their_field(table, path, text):
     with pytest.raises(ScenarioError) as err:
         validate(one_body(free=table))
     assert any(p.path == path and text in p.message for p in err.value.problems), err.value.problems
+
+
+# pymsis's own test of NRLMSISE-00 (SWxTREC/pymsis tests/test_msis.py, ``expected_output00``):
+# 2010-01-01T12:00 UTC, 0 N 0 E, 200 km, F10.7 = F10.7a = 150, Ap = 3 gives a mass density of
+# 2.790941e-10 kg/m^3 and a temperature of 983.8066 K (float32 digits, hence rel 1e-5)
+MSIS00 = {"model": "nrlmsise00", "f107": 150.0, "f107a": 150.0, "ap": 3.0, "date": "2010-01-01T12:00:00"}
+MSIS00_RHO, MSIS00_T = 2.790941e-10, 983.8066
+
+
+def msis_table(**atm):
+    from scenario.compile_aero import nrlmsise00
+    from scenario.schema import AtmosphereNRLMSISE00
+    return nrlmsise00(AtmosphereNRLMSISE00(**{**MSIS00, **atm}))
+
+
+def test_nrlmsise00_gives_pymsis_published_values_at_its_nodes():
+    from core.atmosphere import GAMMA, R_AIR, tabulated
+    rho, a = tabulated(np.array([200e3]), msis_table())
+    assert rho[0] == pytest.approx(MSIS00_RHO, rel=1e-5)
+    assert a[0] == pytest.approx(np.sqrt(GAMMA * R_AIR * MSIS00_T), rel=1e-5)
+    same, _ = tabulated(np.array([200e3]), msis_table(date="2010-01-01T13:00:00+01:00"))   # the same instant
+    assert same[0] == rho[0]
+
+
+def test_nrlmsise00_between_its_nodes_follows_the_model_and_clamps_outside():
+    """Log-linear density and linear sound speed on the 250 m grid, against pymsis itself at
+    altitudes off the grid: within 1e-4 up to 150 km (the error goes as the step squared over the
+    curvature of log-density, largest at the tropopause's kink: 1.1e-3 on a 1 km grid)."""
+    import pymsis
+
+    from core.atmosphere import GAMMA, R_AIR, tabulated
+    z = np.arange(617.0, 150e3, 7919.0)
+    out = np.asarray(pymsis.calculate(np.datetime64("2010-01-01T12:00"), 0.0, 0.0, z / 1e3, f107s=150.0, f107as=150.0,
+                                      aps=[[3.0] * 7], version=0)).reshape(len(z), -1)
+    rho, a = tabulated(z, msis_table())
+    np.testing.assert_allclose(rho, out[:, pymsis.Variable.MASS_DENSITY], rtol=1e-4)
+    np.testing.assert_allclose(a, np.sqrt(GAMMA * R_AIR * out[:, pymsis.Variable.TEMPERATURE]), rtol=1e-4)
+    low, _ = tabulated(np.array([-500.0, 0.0, 2e6, 1e6]), msis_table())
+    assert low[0] == low[1] and low[2] == low[3]
+
+
+def test_flight_state_in_nrlmsise00():
+    from core.atmosphere import GAMMA, R_AIR
+    doc = one_body(free={"axes": {"mach": [0.0, 30.0]}, "coefficients": {"CA": [0.0, 0.0]}},
+                   velocity=(7000.0, 0.0, 0.0), atmosphere=MSIS00)
+    doc["environment"]["origin_altitude"] = 200e3 + 1.2 * 0.0       # the CG's altitude: z of the CG is 0.05 m up
+    model, params, y = model_state(doc)
+    fs = aero.flight_state(kinematics(y), model.aero, params)
+    z = 200e3 + float(np.einsum("i,i", kinematics(y).r_W[0, 0], params["aero_up"][0]))
+    assert abs(z - 200e3) < 1.0
+    assert fs["q"][0, 0] == pytest.approx(0.5 * MSIS00_RHO * 7000.0**2, rel=1e-4)
+    assert fs["mach"][0, 0] == pytest.approx(7000.0 / np.sqrt(GAMMA * R_AIR * MSIS00_T), rel=1e-4)
+
+
+def test_both_engines_fly_the_same_in_nrlmsise00():
+    """lea_hypersonic in NRLMSISE-00: the kernel reads the same table the numpy path does."""
+    from core.simulate import simulate
+    from jettison import examples
+    from scenario.validation import load_document
+    doc = load_document(examples.path("lea_hypersonic.yaml"))
+    doc["environment"]["atmosphere"] = MSIS00
+    model, params = compile_scenario(validate(doc), None, 3)
+    ref, fast = simulate(model, params, engine="numpy"), simulate(model, params, engine="numba")
+    np.testing.assert_allclose(fast.y_end, ref.y_end, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(fast.separation_velocity_end, ref.separation_velocity_end, rtol=1e-9)
+    doc["environment"]["atmosphere"] = {"model": "us1976"}
+    model, params = compile_scenario(validate(doc), None, 3)
+    other = simulate(model, params, engine="numba")           # a different atmosphere flies differently
+    assert np.abs(other.separation_velocity_end - fast.separation_velocity_end).max() > 1e-3
+
+
+@pytest.mark.parametrize("atm, field, text", [
+    ({**MSIS00, "date": "yesterday"}, "environment.atmosphere.date", "ISO 8601"),
+    ({**MSIS00, "f107": -1.0}, "environment.atmosphere.f107", "greater than or equal"),
+    ({**MSIS00, "latitude": 91.0}, "environment.atmosphere.latitude", "less than or equal"),
+    ({k: v for k, v in MSIS00.items() if k != "ap"}, "environment.atmosphere.ap", "required"),
+])
+def test_bad_nrlmsise00_inputs_name_their_field(atm, field, text):
+    doc = one_body(free={"axes": {"mach": [0.0, 5.0]}, "coefficients": {"CA": [0.0, 0.0]}}, atmosphere=atm)
+    with pytest.raises(ScenarioError) as info:
+        validate(doc)
+    assert any(p.path == field and text in p.message for p in info.value.problems), info.value.problems
+
+
+def test_nrlmsise00_inputs_cannot_be_dispersed_and_yaml_timestamps_are_dates(tmp_path):
+    from scenario.validation import load
+    doc = one_body(free={"axes": {"mach": [0.0, 5.0]}, "coefficients": {"CA": [0.0, 0.0]}}, atmosphere=MSIS00)
+    doc["dispersions"] = [{"target": "environment.atmosphere.f107", "distribution": "normal", "sigma": 10.0}]
+    with pytest.raises(ScenarioError, match="NRLMSISE-00 is tabulated once"):
+        validate(doc)
+    import yaml
+    del doc["dispersions"]
+    text = yaml.safe_dump(doc).replace("'2010-01-01T12:00:00'", "2010-01-01T12:00:00")
+    assert "date: 2010-01-01T12:00:00\n" in text
+    (tmp_path / "s.yaml").write_text(text)
+    assert load(tmp_path / "s.yaml").environment.atmosphere.date == "2010-01-01T12:00:00"

@@ -35,7 +35,7 @@ def test_a_probe_that_says_stop_ends_the_run_with_stopped(engine):
 
 def test_a_probe_that_never_says_stop_changes_no_result(engine):
     """Blocks of samples are independent on the kernel, and the probe only reads: the results are
-    bit-identical to a run without it (the kernel runs 128-sample blocks with a probe, 4096 without)."""
+    bit-identical to a run without it (the kernel runs blocks sized to about 0.1 s with a probe, 4096 samples without)."""
     model, params = batch(300)
     asked = []
     plain = simulate(model, params, engine=engine)
