@@ -24,7 +24,7 @@ from scenario.validation import validate
 from service.lifecycle import Action, Compute, Event, InvalidTransition, Release, Status
 from service.offload import Offload
 from service.settings import Settings
-from service.store import Store
+from service.store import NotFound, Store
 from workers.cluster import Executor
 
 log = logging.getLogger("jettison.runner")
@@ -149,7 +149,7 @@ class Runner:
         for cid, (event, fields) in pending:
             try:
                 self.store.apply(cid, event, **fields)    # its Release was carried out when it was refused
-            except InvalidTransition:
+            except (InvalidTransition, NotFound):      # moved on or purged since: nothing left to record
                 pass
             except Exception:                  # noqa: BLE001 - still refused: kept for the next pass
                 continue

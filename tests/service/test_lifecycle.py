@@ -117,3 +117,20 @@ def test_a_listing_reads_no_stored_request_but_knows_its_tables(tmp_path):
     assert [c.sensitivity for c in items] == [False, True]
     assert "sobol" in items[1].tables and "sobol" not in items[0].tables
     assert store.get(plain.id).request == big and store.get(sobol.id).tables == items[1].tables
+
+
+def test_an_outcome_the_database_refused_is_recorded_at_the_next_pass_or_dropped_if_gone(tmp_path):
+    """The runner keeps what the store refused (a full disk) and reports it (``problem``, which
+    /healthz shows) until a dispatcher pass records it; one of a campaign the database no longer
+    holds (a lost database) is dropped, not retried for ever."""
+    store = Store(tmp_path / "db.sqlite")
+    runner = Runner(store, Settings(data_dir=tmp_path), client=None)
+    c, _ = store.create("x", {"name": "x"}, "sha1", 10)
+    store.apply(c.id, Event.start)
+    runner._unrecorded[c.id] = (Event.fail, {"error": "OSError: No space left on device"})
+    runner._unrecorded["0" * 32] = (Event.fail, {"error": "lost"})
+    assert c.id in runner.problem() and "could not be recorded" in runner.problem()
+    runner._record_pending()
+    assert runner.problem() is None
+    got = store.get(c.id)
+    assert got.status is Status.failed and got.error == "OSError: No space left on device"
