@@ -72,12 +72,9 @@ def history_columns(res: Result, model: Model, sample_ids: np.ndarray) -> tuple[
     units = {"sample": "", "t": "s", "body": ""}
     if not h.t:
         return {"sample": np.zeros(0, np.int64), "t": np.zeros(0), "body": []}, units
-    # in (sample, t) order: the engines record their points in different orders (the numpy path
-    # batch-wise, step by step; the kernel sample by sample)
-    by = np.lexsort((np.concatenate(h.t), np.concatenate(h.sample)))
-    rows = np.concatenate(h.sample)[by]
-    t = np.concatenate(h.t)[by]
-    y = np.concatenate(h.y)[by]                    # (k, N, 13)
+    rows = np.concatenate(h.sample)                # (sample, t) order (core.simulate.Result)
+    t = np.concatenate(h.t)
+    y = np.concatenate(h.y)                        # (k, N, 13)
     cols: dict[str, Any] = {
         "sample": np.repeat(np.asarray(sample_ids, np.int64)[rows], N),
         "t": np.repeat(t, N),
@@ -90,12 +87,12 @@ def history_columns(res: Result, model: Model, sample_ids: np.ndarray) -> tuple[
         units[name] = u
     order = ("sample", "t", "body", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "p", "q", "r")
     cols = {k: cols[k] for k in order}
-    jf, jm = np.concatenate(h.joint_force)[by], np.concatenate(h.joint_moment)[by]
+    jf, jm = np.concatenate(h.joint_force), np.concatenate(h.joint_moment)
     for j, name in enumerate(res.joint_names):
         cols[f"joint_force.{name}"] = np.repeat(jf[:, j], N)
         cols[f"joint_moment.{name}"] = np.repeat(jm[:, j], N)
         units[f"joint_force.{name}"], units[f"joint_moment.{name}"] = "N", "N m"
-    cl = np.concatenate(h.clearance)[by]
+    cl = np.concatenate(h.clearance)
     for i, name in enumerate(model.clearance.pair_names):
         cols[f"clearance.{name}"] = np.repeat(cl[:, i], N)
         units[f"clearance.{name}"] = "m"

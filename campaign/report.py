@@ -69,6 +69,12 @@ def plot_histories(out: Path) -> list[Path]:
     return paths
 
 
+def unconditional(sc: Scenario, rows: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the unconditional samples (subset simulation's chain levels are conditional on
+    small clearances): the distributions, and which items a report draws, are theirs."""
+    return rows[rows["sample"] <= sc.sampling.samples] if sc.sampling.method == "subset" else rows
+
+
 def _quantile(values: pd.Series, q: float) -> float:
     v = values.to_numpy(dtype=float)
     v = v[np.isfinite(v)]
@@ -96,8 +102,7 @@ def campaign_figures(sc: Scenario, out: Path, pairs: list[str], joints: list[str
     inputs = pd.read_parquet(out / "inputs.parquet")
     sens = pd.read_parquet(out / "sensitivity.parquet")
     sob = pd.read_parquet(out / "sobol.parquet") if (out / "sobol.parquet").exists() else None
-    if sc.sampling.method == "subset":     # the distributions of the unconditional samples only
-        samples, inputs = samples[samples["sample"] <= sc.sampling.samples], inputs[inputs["sample"] <= sc.sampling.samples]
+    samples, inputs = unconditional(sc, samples), unconditional(sc, inputs)
     ok = samples.status == "ok"
     figs: dict[str, Figure] = {}
     for c in sc.clearance:
@@ -182,9 +187,10 @@ def build(out: str | Path, max_items: int = MAX_ITEMS) -> Path:
     sc, meta = scenario_of(out / "samples.parquet")
     folder = out / "report"
     folder.mkdir(exist_ok=True)
-    pairs, joints = critical(sc, pd.read_parquet(out / "samples.parquet",
-                                                 columns=["status"] + [f"clearance_min.{c.name}" for c in sc.clearance]
-                                                 + [f"joint_force_max.{j.name}" for j in sc.joints]), max_items)
+    ranked = pd.read_parquet(out / "samples.parquet", columns=["sample", "status"]
+                             + [f"clearance_min.{c.name}" for c in sc.clearance]
+                             + [f"joint_force_max.{j.name}" for j in sc.joints])
+    pairs, joints = critical(sc, unconditional(sc, ranked), max_items)
     sections = []
     for name, fig in campaign_figures(sc, out, pairs, joints).items():
         data = base64.b64encode(_png(fig, folder / f"{name}.png")).decode()

@@ -109,7 +109,8 @@ class Design:
         u = np.stack([_random(self.seed, i, D) for i in samples]) if len(samples) else np.zeros((0, D))
         if self.method == "lhs":
             n = self.samples - 1
-            strata = np.stack([permute(samples - 1, n, self.seed, d) for d in range(D)], axis=1)
+            strata = (np.stack([permute(samples - 1, n, self.seed, d) for d in range(D)], axis=1) if D
+                      else np.zeros((len(samples), 0)))
             u = (strata + u) / n
         return u
 

@@ -33,7 +33,8 @@ class Stopped(Exception):
 
 @dataclass
 class History:
-    """Recorded points of the chosen samples, one list entry per recorded instant."""
+    """Recorded points of the chosen samples: while running, one list entry per recording; in a
+    :class:`Result`, one entry per field, in (sample, t) order."""
 
     sample: list = field(default_factory=list)    # (k,) sample indices
     t: list = field(default_factory=list)         # (k,)
@@ -466,6 +467,16 @@ def _record(run: _Run, gi: np.ndarray, aux: Aux) -> None:
         h.clearance.append(np.zeros((len(rows), 0)))
 
 
+def _in_order(h: History) -> History:
+    """``h`` as one entry per field in (sample, t) order, whichever engine recorded it (the numpy
+    path records batch-wise, step by step; the kernel sample by sample)."""
+    if not h.t:
+        return h
+    by = np.lexsort((np.concatenate(h.t), np.concatenate(h.sample)))
+    return History(**{name: [np.concatenate(getattr(h, name))[by]]
+                      for name in ("sample", "t", "y", "joint_force", "joint_moment", "clearance")})
+
+
 def _result(run: _Run) -> Result:
     model, params = run.model, run.params
     q = run.y[..., QUAT]
@@ -494,5 +505,5 @@ def _result(run: _Run) -> Result:
         separation_distance_end=nan_if_failed(sep), separation_velocity_end=nan_if_failed(rate),
         relative_angle_end=nan_if_failed(rel),
         y_end=inertial(run.y, run.t, run.mode.frame, params["stack_velocity"]), t_end=run.t, steps=run.steps,
-        energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel), history=run.history,
+        energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel), history=_in_order(run.history),
     )

@@ -9,6 +9,7 @@ equatorial radius of WGS 84) with point_mass/j2 gravity.
 from __future__ import annotations
 
 from datetime import UTC, datetime
+from functools import lru_cache
 
 import numpy as np
 
@@ -23,6 +24,7 @@ EARTH_RADIUS = 6_378_137.0
 MSIS_STEP, MSIS_TOP = 250, 1_000_000
 
 
+@lru_cache(maxsize=8)      # a campaign compiles its scenario once per chunk: pymsis runs once
 def nrlmsise00(atm) -> Tabulated:
     """NRLMSISE-00 (pymsis, ``version=0``) at ``atm``'s place, instant and indices, tabulated
     against geometric altitude; the speed of sound is ``sqrt(gamma R T)`` with the model's

@@ -171,3 +171,10 @@ def test_bernoulli_draws_are_booleans():
     design = _design([{"target": "forces.kick.enabled", "distribution": "bernoulli", "p": 0.5}], samples=10)
     assert design.inputs(np.arange(10))["forces.kick.enabled"].dtype == bool
     assert isinstance(design.dispersions[0], Bernoulli)
+
+
+def test_an_lhs_design_without_dispersions_gives_the_nominal():
+    """No dimension to stratify: every sample is the nominal (the strata table once handled it; the
+    per-dimension permutations must too)."""
+    design = _design([], method="lhs", samples=10)
+    assert design.inputs(np.arange(10)) == {}
