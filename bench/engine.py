@@ -10,7 +10,8 @@ kernel ``numba``, whose compilation or cache load is done once before timing, an
 reference path). Accuracy is reported for the separation velocity and the upper
 stage's tip-off rate q_end. Peak memory is the process's max RSS after each batch size. Last,
 examples/lea_hypersonic.yaml runs with its aero tables and without an atmosphere (no aero
-loads), same batch, on each engine: the ratio per step is the cost of the aerodynamics.
+loads), same batch, on each engine: the ratio per step is the cost of the aerodynamics; and
+examples/launcher_separation.yaml with and without its propellant: the cost of variable mass.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
     lay = events.layout(model, params)
     mode = Mode(np.ones((1, model.n_joint), bool), params["spring_enabled"].copy(), params["pusher_enabled"].copy(),
                 params["bushing_enabled"].copy(), np.full((1, 0), np.inf), np.zeros((1, 0), bool),
-                params["stack_position"].copy())
+                params["stack_position"].copy(), np.zeros((1, N), bool))
     t = 0.0
     release = params["joint_release_at"][0]
     while t < model.t_end - 1e-12:
@@ -112,23 +113,41 @@ def main() -> None:
                   f" peak RSS {rss:.0f} MiB")
     for engine in engines:
         aero_cost(args.aero_batch, engine)
+        propellant_cost(args.aero_batch, engine)
 
 
 def aero_cost(B: int, engine: str) -> None:
     """examples/lea_hypersonic.yaml with its tables against the same scenario without atmosphere."""
     doc = load_document(examples.path("lea_hypersonic.yaml"))
+    off = {**doc, "environment": {**doc["environment"], "atmosphere": {"model": "none"}}}
+    step_cost("lea_hypersonic", "aerodynamics", off, doc, B, engine)
+
+
+def propellant_cost(B: int, engine: str) -> None:
+    """examples/launcher_separation.yaml against the same scenario whose bodies carry no propellant
+    and whose thrusters burn none (the same thrust tables): the cost of variable mass."""
+    doc = load_document(examples.path("launcher_separation.yaml"))
+    fixed = {**doc, "bodies": [{k: v for k, v in b.items() if k != "propellant"} for b in doc["bodies"]],
+             "forces": [{k: v for k, v in f.items() if k != "isp"} for f in doc["forces"]],
+             "dispersions": [d for d in doc["dispersions"] if "propellant" not in d["target"] and "isp" not in d["target"]],
+             "correlations": doc.get("correlations", [])}
+    step_cost("launcher_separation", "variable mass", fixed, doc, B, engine)
+
+
+def step_cost(name: str, what: str, without: dict, with_: dict, B: int, engine: str) -> None:
+    """Time per step of a scenario with a feature against the same scenario without it, same batch."""
     rates, steps = {}, {}
-    for label, atmosphere in (("aero off", {"model": "none"}), ("aero on", doc["environment"]["atmosphere"])):
-        d = {**doc, "environment": {**doc["environment"], "atmosphere": atmosphere}}
-        model, params = compile_scenario(validate(d), batch=B)
+    for label, doc in (("without", without), ("with", with_)):
+        model, params = compile_scenario(validate(doc), batch=B)
+        simulate(model, params.take(np.arange(1)), engine=engine)    # compile, or load the cache, untimed
         t0 = time.perf_counter()
         res = simulate(model, params, engine=engine)
         rates[label] = B / (time.perf_counter() - t0)
         steps[label] = res.steps.mean()
-        print(f"lea_hypersonic {engine} {label}, B={B}: {rates[label]:.1f} samples/s"
+        print(f"{name} {engine} {what} {label}, B={B}: {rates[label]:.1f} samples/s"
               f" ({int(res.steps.mean())} steps per sample)")
-    per_step = (rates["aero off"] * steps["aero off"]) / (rates["aero on"] * steps["aero on"])
-    print(f"aerodynamics cost ({engine}): a step with the tables takes {per_step:.2f}x the aero-free step")
+    per_step = (rates["without"] * steps["without"]) / (rates["with"] * steps["with"])
+    print(f"{what} cost ({engine}): a step with it takes {per_step:.2f}x the step without")
 
 
 if __name__ == "__main__":

@@ -60,6 +60,10 @@ def sample_columns(res: Result, model: Model, sample_ids: np.ndarray,
         for k, axis in enumerate("pqr"):
             cols[f"{axis}_end.{name}"] = rates[:, n, k]
             units[f"{axis}_end.{name}"] = "rad/s"
+    for key, arr in (("mass_end", res.mass_end), ("propellant_end", res.propellant_end)):
+        for n, name in enumerate(model.body_names):
+            cols[f"{key}.{name}"] = arr[:, n]
+            units[f"{key}.{name}"] = "kg"
     cols["energy_error"], cols["energy_error_rel"] = res.energy_error, res.energy_error_rel
     units["energy_error"], units["energy_error_rel"] = "J", ""
     return cols, units
@@ -85,7 +89,9 @@ def history_columns(res: Result, model: Model, sample_ids: np.ndarray) -> tuple[
     for k, (name, u) in enumerate(zip(names, unit, strict=True)):
         cols[name] = y[..., k].reshape(-1)
         units[name] = u
-    order = ("sample", "t", "body", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "p", "q", "r")
+    cols["mass"] = np.concatenate(h.mass).reshape(-1)
+    units["mass"] = "kg"
+    order = ("sample", "t", "body", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "p", "q", "r", "mass")
     cols = {k: cols[k] for k in order}
     jf, jm = np.concatenate(h.joint_force), np.concatenate(h.joint_moment)
     for j, name in enumerate(res.joint_names):

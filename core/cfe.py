@@ -19,6 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from core.vector import cross
+
 EPS = 1e-12
 REDUNDANT = 1e8      # a scaled inverse entry this large marks a (near-)null direction
 
@@ -31,7 +33,7 @@ class Solution(NamedTuple):
 
 def solve(
     J: np.ndarray, inv_mass: np.ndarray, inv_inertia_W: np.ndarray, du0: np.ndarray,
-    c: np.ndarray, mask: np.ndarray,
+    c: np.ndarray, mask: np.ndarray, offset: np.ndarray | None = None,
 ) -> Solution:
     """Solve for the constraint multipliers.
 
@@ -43,9 +45,17 @@ def solve(
     du0 : (B, N, 6) unconstrained accelerations ``M^-1 Q``.
     c : (B, K) right-hand side ``J du = c``.
     mask : (B, K) bool, active rows.
+    offset : (B, N, 3) or None, each body's cg from the point whose velocity ``J`` and ``du0``
+        use (``core.propellant``): the rows are moved to the cgs, ``J_c = [J_v, J_w + J_v x d]``,
+        where the mass matrix is block-diagonal, and the correction is moved back,
+        ``da = da_c + d x dalpha``. None: the point is the cg.
     """
     B, K, N, _ = J.shape
     J = J * mask[:, :, None, None]
+    rhs = np.where(mask, c - np.einsum("bkj,bj->bk", J.reshape(B, K, 6 * N), du0.reshape(B, 6 * N)), 0.0)
+    if offset is not None:
+        J = J.copy()
+        J[..., 3:] += cross(J[..., :3], offset[:, None])
     JM = np.empty_like(J)
     JM[..., :3] = J[..., :3] * inv_mass[:, None, :, None]
     JM[..., 3:] = np.einsum("bkni,bnij->bknj", J[..., 3:], inv_inertia_W)
@@ -54,7 +64,6 @@ def solve(
     A = JMf @ np.swapaxes(Jf, 1, 2)
     idx = np.arange(K)
     A[:, idx, idx] += ~mask
-    rhs = np.where(mask, c - np.einsum("bkj,bj->bk", Jf, du0.reshape(B, 6 * N)), 0.0)
     s = 1.0 / np.sqrt(A[:, idx, idx])
     As = A * s[:, :, None] * s[:, None, :]
     bs = rhs * s
@@ -73,4 +82,6 @@ def solve(
     lam = x * s
     lam[bad] = np.nan
     du = np.einsum("bknj,bk->bnj", JM, lam)
+    if offset is not None:
+        du[..., :3] += cross(offset, du[..., 3:])
     return Solution(lam, du, redundant)

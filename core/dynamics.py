@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from core import aero, bushings, cfe, gravity, pushers, springs, thrusters
+from core import aero, bushings, cfe, gravity, propellant, pushers, springs, thrusters
 from core import quaternion as quat
 from core.bodies import POS, QUAT, RATE, VEL, Kinematics, kinematics, points
 from core.joints import rows as joint_rows
@@ -30,6 +30,7 @@ class Mode(NamedTuple):
     thruster_start: np.ndarray    # (B, T) s, inf while unknown
     thruster_on: np.ndarray       # (B, T) bool, set when the start time is reached
     frame: np.ndarray             # (B, 3) m, origin of the engines' positions at t = 0 (core.bodies.inertial)
+    propellant_out: np.ndarray    # (B, N) bool, the body's propellant is exhausted (core.propellant)
 
     def take(self, idx: np.ndarray) -> Mode:
         return Mode(*(m[idx] for m in self))
@@ -55,6 +56,7 @@ class Aux(NamedTuple):
     bushing_moment: np.ndarray    # (B, U)
     bushing_gap: np.ndarray       # (B, U) m, |translational deflection|
     bushing_turn: np.ndarray      # (B, U) rad, |rotational deflection|
+    propellant: np.ndarray        # (B, N) kg, propellant not yet spent, unclamped (core.propellant)
     redundant: np.ndarray         # (B,) bool
     power: np.ndarray             # (B, 2) W, the loads' power and absolute power (core.power)
 
@@ -62,61 +64,82 @@ class Aux(NamedTuple):
 def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         want_aux: bool = True) -> tuple[np.ndarray, np.ndarray, Aux | None]:
     """State derivative ``(B, N, 13)`` at times ``t (B,)`` and state ``y (B, N, 13)``, the loads'
-    power rates ``(B, 2)`` (``core.power``) and, with ``want_aux``, the evaluation's aux."""
+    power rates ``(B, 2)`` (``core.power``) and, with ``want_aux``, the evaluation's aux.
+
+    Positions and velocities are those of each body's reference point, its cg at t = 0; a body
+    with propellant follows the equations of ``core.propellant`` about its moving cg."""
     kin = kinematics(y)
     B, N = y.shape[:2]
-    mass = params["body_mass"]
+    R = kin.R_WB
+    mp = propellant.mass_properties(t, model, params, mode.thruster_start, mode.thruster_on, mode.propellant_out)
+    variable = bool(model.propellant_body.any())
+    now, offset_W = propellant.seen_by_elements(params, model, mp, R)
+    mass, inertia = mp.mass, mp.inertia
     F = np.zeros((B, N, 3))
     T = np.zeros((B, N, 3))
     ledger = Ledger(B)
 
     elements = {}
     for element in ELEMENTS:
-        out = element.loads(kin, t, model, params, mode)
+        out = element.loads(kin, t, model, now, mode)
         elements.update(out.aux)
         if out.force is not None:
             F += out.force
             T += out.torque
             ledger.add(out.power)
 
-    # Newton-Euler, inertial frame; the gyroscopic torque w x I w is formed in body axes
-    R = kin.R_WB
-    inv_I_W = R @ params["body_inv_inertia"] @ np.swapaxes(R, -1, -2)
-    gyro_B = -cross(kin.w_B, np.einsum("bnij,bnj->bni", params["body_inertia"], kin.w_B))
-    gyro = np.einsum("bnij,bnj->bni", R, gyro_B)
+    # Newton-Euler about each cg, the torque and gyroscopic terms in body axes
+    w_B = kin.w_B
+    torque_B = (np.einsum("bnji,bnj->bni", R, T if offset_W is None else T - cross(offset_W, F))
+                - cross(w_B, np.einsum("bnij,bnj->bni", inertia, w_B)))
+    acc = F / mass[..., None]
+    if variable:
+        jet = propellant.jet_torque(model, params, mp, w_B)
+        ledger.add(np.sum(jet * w_B, axis=-1))
+        torque_B = torque_B - np.einsum("bnij,bnj->bni", mp.inertia_rate, w_B) + jet
+    dw_B = np.einsum("bnij,bnj->bni", mp.inv_inertia, torque_B)
+    if variable:    # the reference point's acceleration from the cg's
+        d = mp.offset
+        rel = cross(dw_B, d) + cross(w_B, cross(w_B, d)) + 2.0 * cross(w_B, mp.drift) + mp.drift_rate
+        acc = acc - np.einsum("bnij,bnj->bni", R, rel)
     du = np.empty((B, N, 6))
-    du[..., :3] = F / mass[..., None]
-    du[..., 3:] = np.einsum("bnij,bnj->bni", inv_I_W, T + gyro)
+    du[..., :3] = acc
+    du[..., 3:] = np.einsum("bnij,bnj->bni", R, dw_B)
 
     engaged = model.n_joint > 0 and bool(mode.joint_engaged.any())
     if engaged:     # the accelerations' power before the solve adds the constraint loads'
-        inertia = params["body_inertia"]
         v_rel = kin.v_W      # the engines' frame is the balance's (core.power)
-        before = rate_power(v_rel, kin.w_B, du[..., :3], np.einsum("bnji,bnj->bni", R, du[..., 3:]), mass, inertia)
-    aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, want_aux)
+        before = rate_power(v_rel, w_B, du[..., :3], dw_B, mass, inertia)
+        inv_I_W = R @ mp.inv_inertia @ np.swapaxes(R, -1, -2)
+    else:
+        inv_I_W = None
+    aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, mass, offset_W, want_aux)
 
     dy = np.empty_like(y)
     dy[..., POS] = kin.v_W
     dy[..., VEL] = du[..., :3]
-    dy[..., QUAT] = quat.derivative(kin.q_WB, kin.w_B)
-    dy[..., RATE] = np.einsum("bnji,bnj->bni", R, du[..., 3:])
+    dy[..., QUAT] = quat.derivative(kin.q_WB, w_B)
+    dy[..., RATE] = np.einsum("bnji,bnj->bni", R, du[..., 3:]) if engaged else dw_B
     if engaged:     # the constraint loads' power: that of the accelerations the solve added, body by body
-        ledger.add(rate_power(v_rel, kin.w_B, dy[..., VEL], dy[..., RATE], mass, inertia) - before)
+        ledger.add(rate_power(v_rel, w_B, dy[..., VEL], dy[..., RATE], mass, inertia) - before)
     if not want_aux:
         return dy, ledger.rates, None
     # aux_joint holds Aux's leading joint fields, in order
-    aux = Aux(*aux_joint, **elements, redundant=redundant, power=ledger.rates)  # type: ignore[call-arg, misc]
+    aux = Aux(*aux_joint, **elements, propellant=mp.remaining, redundant=redundant,  # type: ignore[call-arg, misc]
+              power=ledger.rates)
     return dy, ledger.rates, aux
 
 
 def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np.ndarray,
-                 inv_I_W: np.ndarray, want_aux: bool) -> tuple[tuple, np.ndarray]:
+                 inv_I_W: np.ndarray | None, mass: np.ndarray, offset_W: np.ndarray | None,
+                 want_aux: bool) -> tuple[tuple, np.ndarray]:
     """Add the constraint accelerations to ``du`` in place; joint quantities for the metrics."""
     B, N = du.shape[:2]
     L = model.n_joint
     zeros = np.zeros((B, L))
     if L == 0 or not mode.joint_engaged.any():
         return (zeros,) * 6, np.zeros(B, bool)
+    assert inv_I_W is not None      # formed by rhs whenever a joint is engaged
     jr = joint_rows(kin, model, params)
     mask = (mode.joint_engaged[:, :, None] & static_row_mask(model)[None]).reshape(B, 6 * L)
     lam: np.ndarray = np.zeros((B, 6 * L))
@@ -128,7 +151,7 @@ def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np
             J[:, j, :, model.joint_body_b[j]] += jr.J_B[:, j]
         eta = params["baumgarte_eta"][:, None]
         c = -(jr.bias + 2.0 * eta[..., None] * jr.gdot + (eta ** 2)[..., None] * jr.g).reshape(B, 6 * L)
-        sol = cfe.solve(J.reshape(B, 6 * L, N, 6), 1.0 / params["body_mass"], inv_I_W, du, c, mask)
+        sol = cfe.solve(J.reshape(B, 6 * L, N, 6), 1.0 / mass, inv_I_W, du, c, mask, offset_W)
         du += sol.du
         lam, redundant = sol.lam, sol.redundant
     lam = lam.reshape(B, L, 6)

@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from core import bushings, pushers, springs
+from core import bushings, propellant, pushers, springs
 from core.dynamics import Aux, Mode
 from core.fused import header
 from core.fused import layout as fused_layout
@@ -49,7 +49,7 @@ def values(aux: Aux, mode: Mode, params: dict, model: Model, lay: Layout) -> np.
     """Event functions ``(B, E)`` of one state (its ``aux``) under its ``mode``: every element's
     groups (``events`` of its module) at their columns."""
     out = np.empty((aux.redundant.shape[0], lay.n))
-    for element in (springs, pushers, bushings):
+    for element in (springs, pushers, bushings, propellant):
         for key, cols in element.events(aux, mode, params, model).items():
             out[:, lay.groups[key]] = cols
     eng = mode.joint_engaged
@@ -76,7 +76,8 @@ def live(ev0: np.ndarray, kink: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def apply(fired: np.ndarray, mode: Mode, lay: Layout) -> tuple[np.ndarray, np.ndarray]:
     """Run the actions of fired columns ``fired (B, E)`` on ``mode`` in place: a contact column
-    toggles its contact, a limit column releases its joint or bushing.
+    toggles its contact, a limit column releases its joint or bushing, a propellant column marks its
+    body exhausted.
 
     Returns the joints ``(B, L)`` and bushings ``(B, U)`` released by these events.
     """
@@ -88,6 +89,7 @@ def apply(fired: np.ndarray, mode: Mode, lay: Layout) -> tuple[np.ndarray, np.nd
     bush = (fired[:, g["bushing_force"]] | fired[:, g["bushing_moment"]]) & mode.bushing_engaged
     mode.joint_engaged[:] &= ~joints
     mode.bushing_engaged[:] &= ~bush
+    propellant.apply(fired[:, g["propellant"]], mode)
     return joints, bush
 
 

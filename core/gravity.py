@@ -14,10 +14,11 @@ import numpy as np
 from core.bodies import Kinematics
 from core.fused import header
 from core.fused.cache import njit
-from core.fused.kin import N_BODY, P_MASS, W_F
+from core.fused.kin import N_BODY, W_F, W_MASS_NOW, W_OFFSET_W, W_T, W_WW
 from core.fused.power import add_power, inertial_position, velocity
-from core.fused.vec import SMALL, add_to, at, dot, scale
+from core.fused.vec import SMALL, add, add_to, at, cross, dot, scale
 from core.loads import Loads
+from core.vector import cross as vcross
 
 MODELS = {"none": 0, "uniform": 1, "point_mass": 2, "j2": 3}
 
@@ -69,16 +70,26 @@ def fused_acceleration(p, st, r):
 
 
 def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
-    """Every body's weight at its CG ``(B, N, 3)``, no torque, and its power ``(B, N)``."""
+    """Every body's weight at its CG ``(B, N, 3)``, its torque about the reference point (zero
+    unless the cg has moved, ``params["body_cg_offset"]``, ``core.propellant``), and its power
+    ``(B, N)``."""
     origin = mode.frame + params["stack_velocity"] * t[:, None]      # core.bodies.inertial
-    F = params["body_mass"][..., None] * acceleration(model.gravity, kin.r_W + origin[:, None], params)
-    return Loads(F, np.zeros_like(F), np.sum(F * kin.v_W, axis=-1), {})
+    offset = params.get("body_cg_offset")
+    r = kin.r_W if offset is None else kin.r_W + offset
+    F = params["body_mass"][..., None] * acceleration(model.gravity, r + origin[:, None], params)
+    if offset is None:
+        return Loads(F, np.zeros_like(F), np.sum(F * kin.v_W, axis=-1), {})
+    T = vcross(offset, F)
+    return Loads(F, T, np.sum(F * kin.v_W, axis=-1) + np.sum(T * kin.w_W, axis=-1), {})
 
 
 @njit(**SMALL)
 def fused_loads(t, y, p, st, w, m, aux):
-    """Every body's weight into ``w[W_F]``, and its power."""
+    """Every body's weight into ``w[W_F]``, its torque into ``w[W_T]``, and its power."""
     for n in range(st[N_BODY]):
-        f = scale(p[st[P_MASS] + n], fused_acceleration(p, st, inertial_position(y, p, st, m, n, t)))
+        d = at(w, st[W_OFFSET_W] + 3 * n)
+        f = scale(w[st[W_MASS_NOW] + n], fused_acceleration(p, st, add(inertial_position(y, p, st, m, n, t), d)))
+        torque = cross(d, f)
         add_to(w, st[W_F] + 3 * n, f)
-        add_power(st, aux, dot(f, velocity(y, n)))
+        add_to(w, st[W_T] + 3 * n, torque)
+        add_power(st, aux, dot(f, velocity(y, n)) + dot(torque, at(w, st[W_WW] + 3 * n)))

@@ -90,6 +90,8 @@ class Model:
     dt: float
     history_every: int
     aero: AeroModel | None = None     # tables of core.aero (None: no aerodynamic loads)
+    # (N,) bool: the body has propellant (core.propellant); None: no body has
+    propellant_body: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     @property
     def n_body(self) -> int:

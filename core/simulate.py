@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core import clearance, events, fused, integrator, thrusters
+from core import clearance, events, fused, integrator, propellant, thrusters
 from core import quaternion as quat
 from core.bodies import QUAT, inertial, initial_state, kinematics, recentre
 from core.dynamics import Aux, Mode, point_separation, rhs
@@ -42,6 +42,7 @@ class History:
     joint_force: list = field(default_factory=list)   # (k, L + U)
     joint_moment: list = field(default_factory=list)
     clearance: list = field(default_factory=list)     # (k, P)
+    mass: list = field(default_factory=list)          # (k, N) kg, in a Result only
 
 
 @dataclass
@@ -71,6 +72,8 @@ class Result:
     energy_error: np.ndarray      # (B,) J, kinetic-energy change minus the loads' work
     energy_error_rel: np.ndarray  # (B,) the same over the integral of the absolute powers
     history: History
+    mass_end: np.ndarray          # (B, N) kg
+    propellant_end: np.ndarray    # (B, N) kg
 
 
 class _Run:
@@ -96,6 +99,7 @@ class _Run:
             thruster_start=np.where(model.thruster_after_joint < 0, params["thruster_start_at"], np.inf),
             thruster_on=np.zeros((B, len(model.thruster_names)), bool),
             frame=params["stack_position"].copy(),
+            propellant_out=np.zeros((B, model.n_body), bool),
         )
         self.frame = self.mode.frame         # the kernel's running copy of it (core.fused.RUNNING)
         self.status = np.full(B, OK)
@@ -291,7 +295,7 @@ def _step_size(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
     busy = (mode.joint_engaged.any(axis=1) | mode.bushing_engaged.any(axis=1)
             | (mode.spring_contact & p["spring_enabled"]).any(axis=1)
             | (mode.pusher_contact & p["pusher_enabled"]).any(axis=1)
-            | thrusters.burning(t, p, mode.thruster_start, mode.thruster_on).any(axis=1))
+            | thrusters.burning(t, run.model, p, mode).any(axis=1))
     h = np.where(busy, run.model.dt, run.model.free_flight_dt)
     return np.minimum(h, _next_times(run, idx, t, mode, p) - t)
 
@@ -477,8 +481,24 @@ def _in_order(h: History) -> History:
                       for name in ("sample", "t", "y", "joint_force", "joint_moment", "clearance")})
 
 
+def _cg_history(run: _Run, h: History) -> History:
+    """The history's states as the bodies' cgs, and their masses (``core.propellant``)."""
+    if not h.t:
+        return h
+    rows, t = h.sample[0], h.t[0]
+    if not run.model.propellant_body.any():
+        h.mass = [run.params["body_mass"][rows]]
+        return h
+    p = run.params.take(rows)
+    mp = propellant.after_run(t, run.model, p, run.release[rows])
+    h.y = [propellant.cg_state(h.y[0], mp)]
+    h.mass = [mp.mass]
+    return h
+
+
 def _result(run: _Run) -> Result:
     model, params = run.model, run.params
+    end = propellant.after_run(run.t, model, params, run.release)
     q = run.y[..., QUAT]
     a = np.concatenate((model.joint_body_a, model.bushing_body_a)).astype(int)
     b = np.concatenate((model.joint_body_b, model.bushing_body_b)).astype(int)
@@ -494,6 +514,9 @@ def _result(run: _Run) -> Result:
     # which nothing works (a stack at 1.8 km/s, the bodies held still) is not a 0/0
     scale = np.maximum(run.work[:, 1], ROUNDING * np.maximum(ke, run.ke0))
     error_rel = np.where(scale > 0.0, error / np.where(scale > 0.0, scale, 1.0), 0.0)
+    # mass leaves a burning body: the balance of kinetic energy and work does not hold (SPEC 13)
+    variable = (params["propellant_mass"] > 0.0).any(axis=1)
+    error, error_rel = np.where(variable, np.nan, error), np.where(variable, np.nan, error_rel)
     nan_if_failed = lambda x: np.where(failed.reshape((-1,) + (1,) * (x.ndim - 1)), np.nan, x)  # noqa: E731
     return Result(
         joint_names=tuple(model.joint_names) + tuple(model.bushing_names),
@@ -504,6 +527,10 @@ def _result(run: _Run) -> Result:
         joint_rotation_drift_max=nan_if_failed(run.drift_rot),
         separation_distance_end=nan_if_failed(sep), separation_velocity_end=nan_if_failed(rate),
         relative_angle_end=nan_if_failed(rel),
-        y_end=inertial(run.y, run.t, run.mode.frame, params["stack_velocity"]), t_end=run.t, steps=run.steps,
-        energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel), history=_in_order(run.history),
+        y_end=propellant.cg_state(inertial(run.y, run.t, run.mode.frame, params["stack_velocity"]), end),
+        t_end=run.t, steps=run.steps,
+        energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel),
+        history=_cg_history(run, _in_order(run.history)),
+        mass_end=nan_if_failed(end.mass),
+        propellant_end=nan_if_failed(np.maximum(end.remaining, 0.0)),
     )

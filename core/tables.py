@@ -14,13 +14,39 @@ def interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     xp : (B, E, K) strictly increasing breakpoints, K >= 2.
     fp : (B, E, K) values.
     """
-    i = np.sum(xp[..., 1:-1] <= x[..., None], axis=-1)[..., None]
-    x0 = np.take_along_axis(xp, i, axis=-1)[..., 0]
-    x1 = np.take_along_axis(xp, i + 1, axis=-1)[..., 0]
-    f0 = np.take_along_axis(fp, i, axis=-1)[..., 0]
-    f1 = np.take_along_axis(fp, i + 1, axis=-1)[..., 0]
+    x0, x1, f0, f1, _ = _segment(x, xp, fp)
     w = np.clip((x - x0) / (x1 - x0), 0.0, 1.0)
     return f0 + w * (f1 - f0)
+
+
+def _segment(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``interp``'s segment of each query: ``x0, x1, f0, f1`` and its index ``(B, E, 1)``."""
+    i = np.sum(xp[..., 1:-1] <= x[..., None], axis=-1)[..., None]
+    pick = lambda a, k: np.take_along_axis(a, k, axis=-1)[..., 0]  # noqa: E731
+    return pick(xp, i), pick(xp, i + 1), pick(fp, i), pick(fp, i + 1), i
+
+
+def interp_slope(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """The rate ``d interp / dx`` at ``x (B, E)``: the slope of ``interp``'s segment (the one to
+    the right at a breakpoint), zero where the table is held."""
+    x0, x1, f0, f1, _ = _segment(x, xp, fp)
+    return np.where((x >= x0) & (x < x1), (f1 - f0) / (x1 - x0), 0.0)
+
+
+def cumulative(xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``(B, E, K)`` integral of the table from its first breakpoint to each breakpoint."""
+    seg = 0.5 * (fp[..., 1:] + fp[..., :-1]) * np.diff(xp, axis=-1)
+    return np.concatenate((np.zeros(xp.shape[:-1] + (1,)), np.cumsum(seg, axis=-1)), axis=-1)
+
+
+def interp_integral(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, cum: np.ndarray) -> np.ndarray:
+    """The integral of ``interp`` from the first breakpoint to ``x (B, E)`` (negative before it),
+    with ``cum = cumulative(xp, fp)``; held values beyond either end."""
+    x0, x1, f0, f1, i = _segment(x, xp, fp)
+    s = np.clip(x, x0, x1) - x0
+    c = np.take_along_axis(cum, i, axis=-1)[..., 0]
+    return (c + s * (f0 + 0.5 * (f1 - f0) * s / (x1 - x0)) + f1 * np.maximum(x - x1, 0.0)
+            + f0 * np.minimum(x - x0, 0.0))
 
 
 def grid_interp(grids: tuple[np.ndarray, ...], values: np.ndarray, x: np.ndarray) -> np.ndarray:

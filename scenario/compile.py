@@ -14,6 +14,8 @@ import numpy as np
 from core import clearance as clr
 from core import quaternion as quat
 from core.model import AXES, JOINT_FREEDOMS, ClearanceModel, Model, Params, rotation_rows
+from core.propellant import G0
+from core.tables import cumulative
 from scenario.compile_aero import compile_aero
 from scenario.schema import (
     Bushing,
@@ -118,6 +120,7 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
     P["body_cg"] = np.stack([V.vec(f"bodies.{b.name}.cg", b.cg) for b in sc.bodies], axis=1)
     P["body_inertia"] = np.stack([_inertia(V, b) for b in sc.bodies], axis=1)
     P["body_inv_inertia"] = np.linalg.inv(P["body_inertia"])
+    _propellant(sc, V, P)
 
     # gravity
     g = sc.environment.gravity
@@ -166,14 +169,31 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
         clearance=cm,
         t_end=sc.simulation.t_end, dt=sc.simulation.dt, history_every=sc.simulation.history_every,
         aero=aero,
+        propellant_body=np.array([b.propellant is not None for b in sc.bodies], bool),
     )
     return model, Params(P)
 
 
-def inertia_entries(V: Values, b) -> np.ndarray:
-    """``(B, 3, 3)`` inertia as given, entries at ``inertia[k]`` (6-entry form) or ``inertia[i][j]``
-    (not symmetrised: the screening of drawn values checks that)."""
-    base = f"bodies.{b.name}.inertia"
+def _propellant(sc: Scenario, V: Values, P: dict) -> None:
+    """Each body's propellant at t = 0 (zeros for a body without; ``core.propellant``)."""
+    B, N = V.B, len(sc.bodies)
+    P["propellant_mass"] = np.zeros((B, N))
+    P["propellant_cg"] = P["body_cg"].copy()
+    P["propellant_inertia"] = np.zeros((B, N, 3, 3))
+    for n, b in enumerate(sc.bodies):
+        if b.propellant is not None:
+            base = f"bodies.{b.name}.propellant"
+            P["propellant_mass"][:, n] = V.num(f"{base}.mass", b.propellant.mass)
+            P["propellant_cg"][:, n] = V.vec(f"{base}.cg", b.propellant.cg)
+            m = inertia_entries(V, b.propellant, base)
+            P["propellant_inertia"][:, n] = 0.5 * (m + np.swapaxes(m, -1, -2))
+
+
+def inertia_entries(V: Values, b, base: str | None = None) -> np.ndarray:
+    """``(B, 3, 3)`` inertia of ``b`` (a body, or a propellant with its path ``base``) as given,
+    entries at ``inertia[k]`` (6-entry form) or ``inertia[i][j]`` (not symmetrised: the screening of
+    drawn values checks that)."""
+    base = f"{base or f'bodies.{b.name}'}.inertia"
     if len(b.inertia) == 6 and not isinstance(b.inertia[0], list):
         ixx, iyy, izz, ixy, ixz, iyz = (V.num(f"{base}[{k}]", x) for k, x in enumerate(b.inertia))
         rows = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
@@ -308,6 +328,9 @@ def _thrusters(items: list, V: Values, P: dict, joint_index: dict) -> None:
     X, F, kinks = _padded(tables, B)
     P["thruster_time"], P["thruster_force"], P["thruster_kinks"] = X, F, kinks
     P["thruster_t_last"] = np.where(np.isfinite(kinks), kinks, -np.inf).max(axis=-1) if items else np.zeros((B, 0))
+    P["thruster_impulse"] = cumulative(X, F)
+    P["thruster_flow"] = _stack(items, lambda f: 1.0 / (V.num(f"forces.{f.name}.isp", f.isp) * G0)
+                                if f.isp is not None else np.zeros(B), (), B)
 
 
 def _geometry(V: Values, body: str, g) -> dict:

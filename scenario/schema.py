@@ -297,24 +297,36 @@ def check_inertia(m: np.ndarray) -> None:
         raise ValueError(f"breaks the triangle inequality (principal moments {ev.tolist()})")
 
 
+def _valid_inertia(v: list) -> list:
+    try:
+        m = inertia_matrix(v)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(str(exc) if isinstance(exc, ValueError) else
+                         "must be [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or a 3x3 matrix") from None
+    check_inertia(m)
+    return v
+
+
+Inertia = Annotated[list, AfterValidator(_valid_inertia)]
+
+
+class Propellant(Strict):
+    """The consumable part of a body (SPEC 11): its mass, its cg fixed in the body, its inertia
+    about that cg at t = 0 (scaled by its remaining mass)."""
+
+    mass: Positive
+    cg: Vec3
+    inertia: Inertia
+
+
 class Body(Strict):
     name: Name
     mass: Positive
     cg: Vec3
-    inertia: list
+    inertia: Inertia
     geometry: list[Geometry] = []
     aero: Aero | None = None
-
-    @field_validator("inertia")
-    @classmethod
-    def _inertia(cls, v: list) -> list:
-        try:
-            m = inertia_matrix(v)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(str(exc) if isinstance(exc, ValueError) else
-                             "must be [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or a 3x3 matrix") from None
-        check_inertia(m)
-        return v
+    propellant: Propellant | None = None
 
 
 # -- joints --------------------------------------------------------------------------------
@@ -478,6 +490,7 @@ class Thruster(Strict):
     thrust: Thrust
     start: StartAt | StartAfter = StartAt(at=0.0)
     enabled: bool = True
+    isp: Positive | None = None      # s: burns thrust / (isp g0) of its body's propellant (SPEC 11)
 
 
 Force = Annotated[Spring | Pusher | Bushing | Thruster, Field(discriminator="type")]

@@ -22,6 +22,7 @@ import annotated_types as at
 import numpy as np
 from pydantic import BaseModel
 
+from core.propellant import dry_part
 from scenario.compile import Values, curve_arrays, inertia_entries
 from scenario.schema import Curve, Scenario
 
@@ -112,7 +113,26 @@ def sample_errors(sc: Scenario, inputs: dict[str, np.ndarray], k: int) -> list[s
             _check_curve(obj, prefix, V, flag)
         else:
             _check_inertia(obj, prefix, V, flag)
+    for b in sc.bodies:
+        if b.propellant is not None and any(p.startswith(f"bodies.{b.name}.") for p in inputs):
+            _check_dry_part(b, V, flag)
     return errors
+
+
+def _check_dry_part(body, V: Values, flag) -> None:
+    """A drawn body and propellant leave a valid dry part (``scenario.validation``'s rule)."""
+    base = f"bodies.{body.name}"
+    m, pm = V.num(f"{base}.mass", body.mass), V.num(f"{base}.propellant.mass", body.propellant.mass)
+    flag(pm >= m, lambda i: f"{base}.propellant.mass: must be less than the body's mass (drawn {pm[i]:.6g} of {m[i]:.6g} kg)")
+    ok = pm < m
+    sym = lambda a: 0.5 * (a + np.swapaxes(a, 1, 2))  # noqa: E731
+    _, _, dry = dry_part(np.where(ok, m, pm + 1.0), V.vec(f"{base}.cg", body.cg), sym(inertia_entries(V, body)), pm,
+                         V.vec(f"{base}.propellant.cg", body.propellant.cg),
+                         sym(inertia_entries(V, body.propellant, f"{base}.propellant")))
+    ev = np.linalg.eigvalsh(dry)
+    bad = ok & ((ev[:, 0] <= 0) | (ev[:, 2] > (ev[:, 0] + ev[:, 1]) * (1 + 1e-9)))
+    flag(bad, lambda i: f"{base}.propellant: the drawn body without its propellant is not a rigid body"
+                        f" (principal moments {ev[i].tolist()})")
 
 
 def _is_inertia(chain: list[Any], depth: int) -> bool:
@@ -134,7 +154,7 @@ def _check_curve(curve: Curve, prefix: str, V: Values, flag) -> None:
 
 
 def _check_inertia(body, prefix: str, V: Values, flag) -> None:
-    m = inertia_entries(V, body)
+    m = inertia_entries(V, body, prefix.rsplit(".inertia", 1)[0])
     mt = np.swapaxes(m, 1, 2)
     flag(np.any(np.abs(m - mt) > 1e-9 * np.abs(m).max(axis=(1, 2))[:, None, None], axis=(1, 2)),
          lambda i: f"{prefix}: drawn inertia is not symmetric")

@@ -11,14 +11,16 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from pydantic import ValidationError
 
+from core.propellant import dry_part
 from scenario import yamldoc
 from scenario.limits import Limits, size_problems
 from scenario.paths import path_problems
 from scenario.problems import Problem, ScenarioError
-from scenario.schema import Bushing, Scenario, StartAfter, Thruster
+from scenario.schema import Bushing, Scenario, StartAfter, Thruster, check_inertia, inertia_matrix
 
 MAX_STEPS = 1_000_000
 MAX_SAMPLES = 10_000_000
@@ -76,6 +78,8 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
         if b.aero is not None and b.aero.interaction is not None and b.aero.interaction.relative_to not in bodies:
             out.append(Problem(f"bodies[{i}].aero.interaction.relative_to",
                                f"unknown body {b.aero.interaction.relative_to!r}"))
+        if b.propellant is not None:
+            out.extend(_propellant_problems(b, f"bodies[{i}]"))
     joints = {j.name for j in sc.joints}
 
     def body_ref(name: str, path: str) -> None:
@@ -88,6 +92,12 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
     for i, f in enumerate(sc.forces):
         if isinstance(f, Thruster):
             body_ref(f.body, f"forces[{i}].body")
+            if f.isp is not None and f.body in bodies and bodies[f.body].propellant is None:
+                out.append(Problem(f"forces[{i}].isp", f"body {f.body!r} has no propellant to burn"
+                                                       " (give it bodies[].propellant, or drop isp)"))
+            if f.isp is not None and min(f.thrust.force) < 0.0:
+                out.append(Problem(f"forces[{i}].thrust.force", "a thruster with isp burns propellant:"
+                                                                " its thrust cannot be negative"))
             if isinstance(f.start, StartAfter) and f.start.after_release_of not in joints:
                 out.append(Problem(f"forces[{i}].start.after_release_of",
                                    f"unknown joint {f.start.after_release_of!r}"))
@@ -146,6 +156,22 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
                                                       f" {sc.sensitivity.samples * (len(sc.dispersions) + 2)}"
                                                       f" simulations is over the limit of {max_samples}"))
     return out
+
+
+def _propellant_problems(b: Any, where: str) -> list[Problem]:
+    """A body's propellant against the body (SPEC 11): less mass than the body, and what remains
+    without it a valid rigid body."""
+    pr = b.propellant
+    if pr.mass >= b.mass:
+        return [Problem(f"{where}.propellant.mass", f"{pr.mass:g} kg is not less than the body's mass {b.mass:g} kg")]
+    _, _, dry = dry_part(np.float64(b.mass), np.asarray(b.cg, float), inertia_matrix(b.inertia),
+                         np.float64(pr.mass), np.asarray(pr.cg, float), inertia_matrix(pr.inertia))
+    try:
+        check_inertia(dry)
+    except ValueError as exc:
+        return [Problem(f"{where}.propellant", f"the body without its propellant is not a rigid body: its inertia"
+                                               f" about its own cg {exc}")]
+    return []
 
 
 def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLES, **sizes: float) -> Scenario:

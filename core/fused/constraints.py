@@ -18,10 +18,11 @@ import numpy as np
 from core.cfe import EPS, REDUNDANT
 from core.fused import header
 from core.fused.cache import njit
-from core.fused.kin import N_BODY, P_INV_INERTIA, P_MASS, W_R, W_WW, point
-from core.fused.vec import JIT, SMALL, add, at, cross, dot, mul, norm, scale, store, sub
+from core.fused.kin import N_BODY, W_INV_INERTIA_NOW, W_MASS_NOW, W_OFFSET_W, W_R, W_WW, point
+from core.fused.vec import JIT, SMALL, add, add_to, at, cross, dot, mul, norm, scale, store, sub
 from core.joints import static_row_mask
 from core.limits import fused_limit
+from core.propellant import N_PROP_BODY
 
 N_JOINT = header.count("joints", "N_JOINT", lambda model, d: d.L)
 P_ETA = header.param("joints", "baumgarte_eta", (), "1/s")
@@ -233,16 +234,19 @@ def _schur(p, st, w, m, K):
     """
     A, J, JM, body, S, RHS, KIND = st[W_A], st[W_J], st[W_JM], st[W_BODY], st[W_S], st[W_RHS], st[W_KIND]
     INV_M, INV_I, DU = st[W_INV_M], st[W_INV_I], st[W_DU]
+    shift = st[N_PROP_BODY] != 0
     for q in range(m):
         lin = w[KIND + q] == 0.0
+        a0, a1 = int(w[body + 2 * q]), int(w[body + 2 * q + 1])
+        w[RHS + q] = w[st[W_C] + q] - _part(w, J + 12 * q, DU + 6 * a0, lin) - _part(w, J + 12 * q + 6, DU + 6 * a1, lin)
         for i in range(2):
             n = int(w[body + 2 * q + i])
             r, o = J + 12 * q + 6 * i, JM + 12 * q + 6 * i
+            if shift and lin:       # the row moved to the cg (core.cfe.solve's offset)
+                store(w, r + 3, add(at(w, r + 3), cross(at(w, r), at(w, st[W_OFFSET_W] + 3 * n))))
             inv_m = w[INV_M + n] if lin else 0.0
             w[o], w[o + 1], w[o + 2] = w[r] * inv_m, w[r + 1] * inv_m, w[r + 2] * inv_m
             store(w, o + 3, mul(w, INV_I + 9 * n, at(w, r + 3)))
-        a0, a1 = int(w[body + 2 * q]), int(w[body + 2 * q + 1])
-        w[RHS + q] = w[st[W_C] + q] - _part(w, J + 12 * q, DU + 6 * a0, lin) - _part(w, J + 12 * q + 6, DU + 6 * a1, lin)
         diag = _entry(w, J, JM, body, KIND, q, q)
         sq = 1.0 / math.sqrt(diag)
         w[S + q] = sq
@@ -284,10 +288,10 @@ def apply(y, p, st, w, mode, aux):
     K = 6 * L
     for n in range(st[N_BODY]):
         # R I^-1 R^T, the inverse inertia in inertial axes, one column of I^-1 R^T at a time
-        w[st[W_INV_M] + n] = 1.0 / p[st[P_MASS] + n]
-        r, ii, out = st[W_R] + 9 * n, st[P_INV_INERTIA] + 9 * n, st[W_INV_I] + 9 * n
+        w[st[W_INV_M] + n] = 1.0 / w[st[W_MASS_NOW] + n]
+        r, ii, out = st[W_R] + 9 * n, st[W_INV_INERTIA_NOW] + 9 * n, st[W_INV_I] + 9 * n
         for k in range(3):
-            col = mul(w, r, mul(p, ii, (w[r + 3 * k], w[r + 3 * k + 1], w[r + 3 * k + 2])))
+            col = mul(w, r, mul(w, ii, (w[r + 3 * k], w[r + 3 * k + 1], w[r + 3 * k + 2])))
             w[out + k], w[out + 3 + k], w[out + 6 + k] = col[0], col[1], col[2]
     _schur(p, st, w, m, K)
     A, C, D = st[W_A], st[W_CH], st[W_CHD]
@@ -304,13 +308,17 @@ def apply(y, p, st, w, mode, aux):
             s -= w[A + K * q + r] * w[x + r]
         w[res + q] = s
     _solve(w, C, D, K, m, res, dx)
+    shift = st[N_PROP_BODY] != 0
     for q in range(m):
         lam = (w[x + q] + w[dx + q]) * w[st[W_S] + q]
         w[x + q] = lam
         for i in range(2):
             n = int(w[st[W_BODY] + 2 * q + i])
+            o = st[W_JM] + 12 * q + 6 * i
             for k in range(6):
-                w[st[W_DU] + 6 * n + k] += w[st[W_JM] + 12 * q + 6 * i + k] * lam
+                w[st[W_DU] + 6 * n + k] += w[o + k] * lam
+            if shift:       # back to the reference point: da = da_c + d x dalpha
+                add_to(w, st[W_DU] + 6 * n, cross(at(w, st[W_OFFSET_W] + 3 * n), at(w, o + 3)), lam)
     for j in range(L):
         f = (0.0, 0.0, 0.0)
         t = (0.0, 0.0, 0.0)

@@ -3,19 +3,28 @@ thrusters, aerodynamics (``core.fused.aero``), Newton-Euler and the constraint s
 
 It is ``core.dynamics.rhs`` for one sample, term by term (the reference); the torque and
 gyroscopic terms are formed in body axes, ``dw_B = I^-1 (R^T T_W - w_B x I w_B)``, which is the
-numpy path's ``R^T I_W^-1 (T_W + R gyro_B)`` without its two extra rotations. Buffers and
-addresses: ``core.fused.layout``.
+numpy path's form. Buffers and addresses: ``core.fused.layout``.
 """
 
 from __future__ import annotations
 
-from core import bushings, gravity, pushers, springs, thrusters
+from core import bushings, gravity, propellant, pushers, springs, thrusters
 from core.fused import aero, constraints
 from core.fused.cache import njit
 from core.fused.constraints import W_DU
-from core.fused.kin import N_BODY, P_INERTIA, P_INV_INERTIA, P_MASS, W_F, W_R, W_T, kinematics
+from core.fused.kin import (
+    N_BODY,
+    W_F,
+    W_INERTIA_NOW,
+    W_INV_INERTIA_NOW,
+    W_MASS_NOW,
+    W_OFFSET_W,
+    W_R,
+    W_T,
+    kinematics,
+)
 from core.fused.power import A_POW, W_PB, add_power, rate_power
-from core.fused.vec import JIT, at, cross, mul, mul_t, scale, store, sub
+from core.fused.vec import JIT, add, at, cross, dot, mul, mul_t, scale, store, sub
 
 
 @njit(**JIT)
@@ -41,14 +50,27 @@ def rhs(t, y, dy, p, st, w, m, aux):
     ill-conditioned constraint set).
     """
     kinematics(y, st, w)
+    propellant.fused_mass(t, y, p, st, w, m, aux)
     applied(t, y, p, st, w, m, aux)
     joints = constraints.any_engaged(st, m)
+    variable = st[propellant.N_PROP_BODY] != 0
     for n in range(st[N_BODY]):
         r = st[W_R] + 9 * n
         w_B = (y[n, 10], y[n, 11], y[n, 12])
-        torque_B = sub(mul_t(w, r, at(w, st[W_T] + 3 * n)), cross(w_B, mul(p, st[P_INERTIA] + 9 * n, w_B)))
-        acc = scale(1.0 / p[st[P_MASS] + n], at(w, st[W_F] + 3 * n))
-        dw_B = mul(p, st[P_INV_INERTIA] + 9 * n, torque_B)
+        f = at(w, st[W_F] + 3 * n)
+        torque = sub(at(w, st[W_T] + 3 * n), cross(at(w, st[W_OFFSET_W] + 3 * n), f))
+        torque_B = sub(mul_t(w, r, torque), cross(w_B, mul(w, st[W_INERTIA_NOW] + 9 * n, w_B)))
+        acc = scale(1.0 / w[st[W_MASS_NOW] + n], f)
+        if variable:
+            jet = propellant.fused_jet(y, p, st, w, n)
+            add_power(st, aux, dot(jet, w_B))
+            torque_B = add(sub(torque_B, mul(w, st[propellant.W_IDOT] + 9 * n, w_B)), jet)
+        dw_B = mul(w, st[W_INV_INERTIA_NOW] + 9 * n, torque_B)
+        if variable:    # the reference point's acceleration from the cg's (core.dynamics.rhs)
+            d = at(w, st[propellant.W_D] + 3 * n)
+            rel = add(add(cross(dw_B, d), cross(w_B, cross(w_B, d))),
+                      add(scale(2.0, cross(w_B, at(w, st[propellant.W_U] + 3 * n))), at(w, st[propellant.W_S] + 3 * n)))
+            acc = sub(acc, mul(w, r, rel))
         qw, qx, qy, qz = y[n, 6], y[n, 7], y[n, 8], y[n, 9]
         dy[n, 0], dy[n, 1], dy[n, 2] = y[n, 3], y[n, 4], y[n, 5]
         dy[n, 3], dy[n, 4], dy[n, 5] = acc[0], acc[1], acc[2]
@@ -60,7 +82,7 @@ def rhs(t, y, dy, p, st, w, m, aux):
         if joints:      # the constraint solve works on [a_W, alpha_W]
             store(w, st[W_DU] + 6 * n, acc)
             store(w, st[W_DU] + 6 * n + 3, mul(w, r, dw_B))
-            w[st[W_PB] + n] = rate_power(y, p, st, n, acc, dw_B)
+            w[st[W_PB] + n] = rate_power(y, st, w, n, acc, dw_B)
     constraints.clear(st, aux)
     if not joints:
         return True
@@ -72,5 +94,5 @@ def rhs(t, y, dy, p, st, w, m, aux):
         dy[n, 3], dy[n, 4], dy[n, 5] = acc[0], acc[1], acc[2]
         dy[n, 10], dy[n, 11], dy[n, 12] = dw[0], dw[1], dw[2]
         # the constraint loads' power: that of the accelerations the solve added
-        add_power(st, aux, rate_power(y, p, st, n, acc, dw) - w[st[W_PB] + n])
+        add_power(st, aux, rate_power(y, st, w, n, acc, dw) - w[st[W_PB] + n])
     return ok

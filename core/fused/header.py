@@ -20,7 +20,7 @@ import numpy as np
 
 # owners of header slots, in slot order; an element adds its name here
 OWNERS = ("bodies", "run", "gravity", "springs", "pushers", "joints", "bushings", "thrusters", "aero",
-          "clearance", "power", "solve")
+          "clearance", "power", "solve", "propellant")
 PER_OWNER = 40
 N_ST = PER_OWNER * len(OWNERS)
 KINDS = ("n", "p", "s", "w", "m", "a", "e")

@@ -16,6 +16,14 @@ W_R = header.block("bodies", "w", "rotation", lambda d: 9 * d.N)        # R_WB, 
 W_WW = header.block("bodies", "w", "rate_inertial", lambda d: 3 * d.N)  # w_W
 W_F = header.block("bodies", "w", "force", lambda d: 3 * d.N)           # applied forces, inertial
 W_T = header.block("bodies", "w", "torque", lambda d: 3 * d.N)          # applied torques about the CGs
+# the mass properties of the evaluation's instant (core.propellant.fused_mass): those of the
+# parameters for a body without propellant; the offset is the cg's from the reference point
+# (the cg at t = 0), inertial axes
+W_MASS_NOW = header.block("bodies", "w", "mass_now", lambda d: d.N)
+W_INERTIA_NOW = header.block("bodies", "w", "inertia_now", lambda d: 9 * d.N)
+W_INV_INERTIA_NOW = header.block("bodies", "w", "inv_inertia_now", lambda d: 9 * d.N)
+W_OFFSET_W = header.block("bodies", "w", "cg_offset_inertial", lambda d: 3 * d.N)
+M_OUT = header.block("bodies", "m", "propellant_out", lambda d: d.N)     # propellant exhausted
 
 
 @njit(**SMALL)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core import bushings, gravity, pushers, springs, thrusters  # noqa: F401  (they declare slots)
+from core import bushings, gravity, propellant, pushers, springs, thrusters  # noqa: F401  (they declare slots)
 from core.fused import aero, constraints, distance, header, kin, power  # noqa: F401
 from core.fused.header import Dims
 from core.model import Model, Params

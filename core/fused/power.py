@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from core.fused import header
 from core.fused.cache import njit
-from core.fused.kin import N_BODY, P_INERTIA, P_MASS
+from core.fused.kin import N_BODY, P_MASS, W_INERTIA_NOW, W_MASS_NOW
 from core.fused.vec import SMALL, dot, mul
 from core.power import QUADRATURES
 
@@ -62,7 +62,8 @@ def inertial_velocity(y, p, st, n):
 
 
 @njit(**SMALL)
-def rate_power(y, p, st, n, acc, dw_B):
-    """Rate of body n's kinetic energy under ``acc`` (inertial) and ``dw_B`` (``core.power.rate_power``)."""
+def rate_power(y, st, w, n, acc, dw_B):
+    """Rate of body n's kinetic energy under ``acc`` (inertial) and ``dw_B`` (``core.power.rate_power``),
+    with its current mass properties."""
     w_B = (y[n, 10], y[n, 11], y[n, 12])
-    return p[st[P_MASS] + n] * dot(acc, velocity(y, n)) + dot(dw_B, mul(p, st[P_INERTIA] + 9 * n, w_B))
+    return w[st[W_MASS_NOW] + n] * dot(acc, velocity(y, n)) + dot(dw_B, mul(w, st[W_INERTIA_NOW] + 9 * n, w_B))

@@ -15,7 +15,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from core import bushings, pushers, springs
+from core import bushings, propellant, pushers, springs
 from core.bushings import (
     A_BF,
     A_BG,
@@ -46,10 +46,11 @@ from core.fused.constraints import (
     P_J_RELEASE,
 )
 from core.fused.distance import N_PAIR
-from core.fused.kin import N_BODY
+from core.fused.kin import M_OUT, N_BODY
 from core.fused.layout import C_DT, C_FREE_DT, C_HISTORY_DT, C_T_END, C_TOL, N_A, N_EVENT, N_M, P_CONST, S_KINK
 from core.fused.power import A_POW, M_FRAME, P_X0, recentre
 from core.fused.vec import ALLOCATING, JIT, SMALL
+from core.propellant import E_PROP
 from core.pushers import E_PU_CONTACT, K_PUSHER, M_PU_CONTACT, N_PUSHER, P_PU_ON, P_PU_TKINK
 from core.springs import E_SP_CONTACT, M_SP_CONTACT, N_SPRING, P_SP_ON, P_SP_PRELOAD
 from core.tableau import RK4
@@ -65,6 +66,8 @@ from core.thrusters import (
     P_T_ON,
     P_T_START,
     S_T_AFTER,
+    S_T_BODY,
+    fused_exhausted,
 )
 
 Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift",
@@ -99,6 +102,7 @@ def events(p, st, m, a, ev):
     pushers.fused_events(p, st, m, a, ev)
     constraints.fused_events(p, st, m, a, ev)
     bushings.fused_events(p, st, m, a, ev)
+    propellant.fused_events(p, st, m, a, ev)
 
 
 @njit(**JIT)
@@ -214,7 +218,7 @@ def busy(t, p, st, m):
             return True
     KT = st[K_THRUSTER]
     for e in range(st[N_THRUSTER]):
-        if p[st[P_T_ON] + e] != 0.0 and m[st[M_T_ON] + e] != 0.0:
+        if p[st[P_T_ON] + e] != 0.0 and m[st[M_T_ON] + e] != 0.0 and not fused_exhausted(p, st, m, e, st[st[S_T_BODY] + e]):
             tau = t - m[st[M_T_START] + e]
             if tau < p[st[P_T_LAST] + e] or p[st[P_T_F] + KT * e + KT - 1] != 0.0:
                 return True
@@ -278,6 +282,9 @@ def apply(t, fired, p, st, m, release_times):
     for u in range(st[N_BUSHING]):
         if (fired[bf + u] or fired[bm + u]) and m[st[M_BU_ENGAGED] + u] != 0.0:
             release_bushing(t, u, st, m, release_times)
+    for n in range(st[N_BODY]):
+        if fired[st[E_PROP] + n]:
+            m[st[M_OUT] + n] = 1.0
     for e in range(fired.shape[0]):
         if fired[e]:
             return True
@@ -454,6 +461,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
     dt, free_dt = const(p, st, C_DT), const(p, st, C_FREE_DT)
     _copy2(y, out.y[b])
     initial_mode(p, st, m)
+    propellant.fused_constant(p, st, w)
     t = 0.0
     scheduled_actions(t, p, st, m, rel)
     ok = end_eval(t, y, k, p, st, w, m, a, ev)

@@ -97,15 +97,40 @@ def quat_to_matrix(y, n, M, i):
 
 
 @njit(**SMALL)
-def interp(x, a, i, j, K):
-    """``core.tables.interp`` for one element: breakpoints ``a[i:i+K]``, values ``a[j:j+K]``."""
+def segment(x, a, i, K):
+    """Index of ``core.tables.interp``'s segment of ``x`` in the breakpoints ``a[i:i+K]``."""
     k0 = 0
     for k in range(1, K - 1):
         if a[i + k] <= x:
             k0 += 1
+    return k0
+
+
+@njit(**SMALL)
+def interp(x, a, i, j, K):
+    """``core.tables.interp`` for one element: breakpoints ``a[i:i+K]``, values ``a[j:j+K]``."""
+    k0 = segment(x, a, i, K)
     x0, x1 = a[i + k0], a[i + k0 + 1]
     w = min(max((x - x0) / (x1 - x0), 0.0), 1.0)
     return a[j + k0] + w * (a[j + k0 + 1] - a[j + k0])
+
+
+@njit(**SMALL)
+def slope(x, a, i, j, K):
+    """``core.tables.interp_slope`` for one element."""
+    k0 = segment(x, a, i, K)
+    x0, x1 = a[i + k0], a[i + k0 + 1]
+    return (a[j + k0 + 1] - a[j + k0]) / (x1 - x0) if x0 <= x < x1 else 0.0
+
+
+@njit(**SMALL)
+def integral(x, a, i, j, c, K):
+    """``core.tables.interp_integral`` for one element, its ``cumulative`` at ``a[c:c+K]``."""
+    k0 = segment(x, a, i, K)
+    x0, x1 = a[i + k0], a[i + k0 + 1]
+    f0, f1 = a[j + k0], a[j + k0 + 1]
+    s = min(max(x, x0), x1) - x0
+    return a[c + k0] + s * (f0 + 0.5 * (f1 - f0) * s / (x1 - x0)) + f1 * max(x - x1, 0.0) + f0 * min(x - x0, 0.0)
 
 
 @njit(**SMALL)

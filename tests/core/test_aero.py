@@ -70,7 +70,8 @@ def mode_of(model, params):
     B = params.batch
     empty = np.zeros((B, 0), bool)
     return Mode(np.ones((B, model.n_joint), bool), params["spring_enabled"].copy(), params["pusher_enabled"].copy(),
-                params["bushing_enabled"].copy(), np.full((B, 0), np.inf), empty, params["stack_position"].copy())
+                params["bushing_enabled"].copy(), np.full((B, 0), np.inf), empty, params["stack_position"].copy(),
+                np.zeros((B, model.n_body), bool))
 
 
 def test_flight_state_against_hand_computation():

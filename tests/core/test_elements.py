@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core import bushings, gravity, pushers, springs, thrusters
+from core import bushings, gravity, propellant, pushers, springs, thrusters
 from core.bodies import initial_state, kinematics
 from core.dynamics import ELEMENTS, Mode
 from core.fused import header, layout
@@ -33,6 +33,10 @@ def model_with_everything():
     spring = {"preload": 2.0e3, "stiffness": 3.0e4, "damping": 150.0, "stroke": 0.05,
               "attach": [0.0, 0.3, -0.2], "direction": [1.0, 0.05, -0.02]}
     doc = mixed(spring, "extension", True, "at", True, True, 5e-4, 1, 0.02)
+    burner = next(b for b in doc["bodies"] if b["name"] == "interstage")     # the thruster's body
+    burner["propellant"] = {"mass": 0.2 * burner["mass"], "cg": [burner["cg"][0] - 0.4, 0.1, -0.05],
+                            "inertia": [3.0, 5.0, 6.0, 0.2, 0.0, 0.1]}
+    doc["forces"][-1]["isp"] = 0.5      # s: a flow large enough to move the cg within the random times
     return compile_scenario(validate(doc), None, B)
 
 
@@ -53,7 +57,8 @@ def random_states(model, params, rng):
     mode = Mode(joint_engaged=rng.random((B, L)) < 0.5, spring_contact=rng.random((B, S)) < 0.7,
                 pusher_contact=rng.random((B, P)) < 0.7, bushing_engaged=rng.random((B, U)) < 0.7,
                 thruster_start=rng.uniform(0.0, 0.05, (B, T)), thruster_on=rng.random((B, T)) < 0.7,
-                frame=params["stack_position"] + rng.normal(0.0, 1.0, (B, 3)))
+                frame=params["stack_position"] + rng.normal(0.0, 1.0, (B, 3)),
+                propellant_out=rng.random((B, N)) < 0.3)
     return y, mode
 
 
@@ -77,6 +82,9 @@ def kernel_loads(element, model, params, y, t, mode):
         w[st[W_T]:st[W_T] + 3 * N] = 0.0
         yb = np.ascontiguousarray(y[b])
         fused_kinematics(yb, st, w)
+        propellant.fused_constant(p[b], st, w)
+        propellant.fused_mass(t[b], yb, p[b], st, w, m, a)
+        a[st[A_POW]:st[A_POW] + QUADRATURES] = 0.0
         element.fused_loads(t[b], yb, p[b], st, w, m, a)
         F[b] = w[st[W_F]:st[W_F] + 3 * N].reshape(N, 3)
         T[b] = w[st[W_T]:st[W_T] + 3 * N].reshape(N, 3)
@@ -87,7 +95,9 @@ def kernel_loads(element, model, params, y, t, mode):
 
 
 def numpy_loads(element, model, params, y, t, mode):
-    out = element.loads(kinematics(y), t, model, params, mode)
+    kin = kinematics(y)
+    mp = propellant.mass_properties(t, model, params, mode.thruster_start, mode.thruster_on, mode.propellant_out)
+    out = element.loads(kin, t, model, propellant.seen_by_elements(params, model, mp, kin.R_WB)[0], mode)
     N = y.shape[1]
     zero = np.zeros((B, N, 3))
     power = np.zeros((B, QUADRATURES))
@@ -134,7 +144,8 @@ def all_on(model, params):
     L, S, P = model.n_joint, len(model.spring_names), len(model.pusher_names)
     U, T = len(model.bushing_names), len(model.thruster_names)
     return Mode(np.ones((B, L), bool), np.ones((B, S), bool), np.ones((B, P), bool), np.ones((B, U), bool),
-                np.zeros((B, T)), np.ones((B, T), bool), params["stack_position"].copy())
+                np.zeros((B, T)), np.ones((B, T), bool), params["stack_position"].copy(),
+                np.zeros((B, model.n_body), bool))
 
 
 def test_gravity_closed_forms():

@@ -65,7 +65,8 @@ def assert_same(fast, ref):
 # 1 ms steps, which the numpy path takes a minute over at this batch size, so it is released
 # at 0.5 s here; composite_orbit's 2000 s belong to the drift test.
 EXAMPLES = {"stage_skirt": (24, None, {}), "lea_pusher": (24, None, {}), "lea_hypersonic": (24, None, {}),
-            "payload_kickoff": (8, 1.5, {"joints.interface_ring.release.at": 0.5}), "composite_orbit": (10, 200.0, {})}
+            "payload_kickoff": (8, 1.5, {"joints.interface_ring.release.at": 0.5}), "composite_orbit": (10, 200.0, {}),
+            "launcher_separation": (4, 1.2, {})}
 
 
 @pytest.mark.parametrize("name", sorted(EXAMPLES))
