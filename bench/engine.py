@@ -84,6 +84,7 @@ def main() -> None:
     ap.add_argument("--baseline", type=int, default=3, help="samples run through solve_ivp")
     ap.add_argument("--engines", default="numba,numpy")
     ap.add_argument("--aero-batch", type=int, default=1000, help="batch of the aero on/off comparison")
+    ap.add_argument("--propellant-batch", type=int, default=200, help="batch of the variable-mass comparison")
     args = ap.parse_args()
     sc = load(examples.path("stage_skirt.yaml"))
     model1, params1 = compile_scenario(sc, batch=1)
@@ -113,7 +114,7 @@ def main() -> None:
                   f" peak RSS {rss:.0f} MiB")
     for engine in engines:
         aero_cost(args.aero_batch, engine)
-        propellant_cost(args.aero_batch, engine)
+        propellant_cost(args.propellant_batch, engine)
 
 
 def aero_cost(B: int, engine: str) -> None:
@@ -134,18 +135,26 @@ def propellant_cost(B: int, engine: str) -> None:
     step_cost("launcher_separation", "variable mass", fixed, doc, B, engine)
 
 
-def step_cost(name: str, what: str, without: dict, with_: dict, B: int, engine: str) -> None:
-    """Time per step of a scenario with a feature against the same scenario without it, same batch."""
-    rates, steps = {}, {}
+def step_cost(name: str, what: str, without: dict, with_: dict, B: int, engine: str, repeat: int = 3) -> None:
+    """Time per step of a scenario with a feature against the same scenario without it, same
+    batch: the best of ``repeat`` runs of each, alternating (this machine's speed drifts by tens of
+    per cent between runs a few seconds apart)."""
+    rates: dict[str, float] = {}
+    steps: dict[str, float] = {}
+    cases = {}
     for label, doc in (("without", without), ("with", with_)):
         model, params = compile_scenario(validate(doc), batch=B)
         simulate(model, params.take(np.arange(1)), engine=engine)    # compile, or load the cache, untimed
-        t0 = time.perf_counter()
-        res = simulate(model, params, engine=engine)
-        rates[label] = B / (time.perf_counter() - t0)
-        steps[label] = res.steps.mean()
-        print(f"{name} {engine} {what} {label}, B={B}: {rates[label]:.1f} samples/s"
-              f" ({int(res.steps.mean())} steps per sample)")
+        cases[label] = (model, params)
+    for _ in range(repeat):
+        for label, (model, params) in cases.items():
+            t0 = time.perf_counter()
+            res = simulate(model, params, engine=engine)
+            rates[label] = max(rates.get(label, 0.0), B / (time.perf_counter() - t0))
+            steps[label] = res.steps.mean()
+    for label in cases:
+        print(f"{name} {engine} {what} {label}, B={B}: {rates[label]:.1f} samples/s (best of {repeat};"
+              f" {int(steps[label])} steps per sample)")
     per_step = (rates["without"] * steps["without"]) / (rates["with"] * steps["with"])
     print(f"{what} cost ({engine}): a step with it takes {per_step:.2f}x the step without")
 

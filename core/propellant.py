@@ -42,11 +42,10 @@ from core.fused.kin import (
     W_OFFSET_W,
     W_R,
 )
-from core.fused.vec import SMALL, add, at, cross, integral, mul, scale, slope, store, sub
-from core.fused.vec import interp as table1
+from core.fused.vec import SMALL, add, at, cross, mul, scale, store, sub
+from core.fused.vec import profile as fused_profile
 from core.quaternion import to_matrix
-from core.tables import interp as table
-from core.tables import interp_integral, interp_slope
+from core.tables import profile
 from core.thrusters import (
     K_THRUSTER,
     M_T_ON,
@@ -67,7 +66,7 @@ N_PROP_BODY = header.count("propellant", "N_PROP_BODY", lambda model, d: int(np.
 P_P_MASS = header.param("propellant", "propellant_mass", ("N",), "kg")
 P_P_CG = header.param("propellant", "propellant_cg", ("N", 3), "m")
 P_P_INERTIA = header.param("propellant", "propellant_inertia", ("N", 3, 3), "kg m2")
-P_T_IMPULSE = header.param("propellant", "thruster_impulse", ("T", "KT"), "N s, at the breakpoints")
+P_T_IMPULSE = header.param("propellant", "thruster_impulse", ("T", "KT"), "N s, from 0 to each breakpoint")
 S_PROP_BODY = header.topology("propellant", "propellant_body")
 A_PROP = header.block("propellant", "a", "propellant", lambda d: d.N)
 E_PROP = header.events("propellant", "propellant", lambda d: d.N)
@@ -116,11 +115,8 @@ def burn(t: np.ndarray, params: dict, start: np.ndarray, on: np.ndarray) -> tupl
     """Thrust ``(B, T)``, its rate and the impulse since each start, of the thrusters ``on`` at ``t (B,)``."""
     on = on & params["thruster_enabled"]
     tau = np.where(on, np.maximum(t[:, None] - start, 0.0), 0.0)
-    X, F, C = params["thruster_time"], params["thruster_force"], params["thruster_impulse"]
-    thrust = np.where(on, table(tau, X, F), 0.0)
-    rate = np.where(on, interp_slope(tau, X, F), 0.0)
-    impulse = np.where(on, interp_integral(tau, X, F, C) - interp_integral(np.zeros_like(tau), X, F, C), 0.0)
-    return thrust, rate, impulse
+    thrust, rate, impulse = profile(tau, params["thruster_time"], params["thruster_force"], params["thruster_impulse"])
+    return np.where(on, thrust, 0.0), np.where(on, rate, 0.0), np.where(on, impulse, 0.0)
 
 
 def _per_body(model, x: np.ndarray) -> np.ndarray:
@@ -292,17 +288,17 @@ def fused_mass(t, y, p, st, w, m, aux):
             if st[st[S_T_BODY] + e] != n:
                 continue
             w[st[W_FLOW] + e] = 0.0
-            if m[st[M_T_ON] + e] == 0.0 or p[st[P_T_ON] + e] == 0.0:
-                continue
             k = p[st[P_T_FLOW] + e]
+            if k == 0.0 or m[st[M_T_ON] + e] == 0.0 or p[st[P_T_ON] + e] == 0.0:
+                continue
             tau = max(t - m[st[M_T_START] + e], 0.0)
-            xi, fi, ci = st[P_T_TIME] + KT * e, st[P_T_F] + KT * e, st[P_T_IMPULSE] + KT * e
-            spent += k * (integral(tau, p, xi, fi, ci, KT) - integral(0.0, p, xi, fi, ci, KT))
+            thrust, rate, impulse = fused_profile(tau, p, st[P_T_TIME] + KT * e, st[P_T_F] + KT * e,
+                                            st[P_T_IMPULSE] + KT * e, KT)
+            spent += k * impulse
             if not out:
-                f = k * table1(tau, p, xi, fi, KT)
-                w[st[W_FLOW] + e] = f
-                mu += f
-                dmu += k * slope(tau, p, xi, fi, KT)
+                w[st[W_FLOW] + e] = k * thrust
+                mu += k * thrust
+                dmu += k * rate
         mp0 = p[st[P_P_MASS] + n]
         m0 = p[st[P_MASS] + n]
         rem = mp0 - spent

@@ -26,27 +26,23 @@ def _segment(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> tuple[np.ndarray,
     return pick(xp, i), pick(xp, i + 1), pick(fp, i), pick(fp, i + 1), i
 
 
-def interp_slope(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
-    """The rate ``d interp / dx`` at ``x (B, E)``: the slope of ``interp``'s segment (the one to
-    the right at a breakpoint), zero where the table is held."""
-    x0, x1, f0, f1, _ = _segment(x, xp, fp)
-    return np.where((x >= x0) & (x < x1), (f1 - f0) / (x1 - x0), 0.0)
-
-
 def cumulative(xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
-    """``(B, E, K)`` integral of the table from its first breakpoint to each breakpoint."""
+    """``(B, E, K)`` integral of the table from x = 0 to each breakpoint (``profile``'s ``cum``;
+    held values beyond either end, so the first entry is ``-fp[0] xp[0]``)."""
     seg = 0.5 * (fp[..., 1:] + fp[..., :-1]) * np.diff(xp, axis=-1)
-    return np.concatenate((np.zeros(xp.shape[:-1] + (1,)), np.cumsum(seg, axis=-1)), axis=-1)
+    return np.concatenate((-(fp[..., :1] * xp[..., :1]), -(fp[..., :1] * xp[..., :1]) + np.cumsum(seg, axis=-1)), axis=-1)
 
 
-def interp_integral(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, cum: np.ndarray) -> np.ndarray:
-    """The integral of ``interp`` from the first breakpoint to ``x (B, E)`` (negative before it),
-    with ``cum = cumulative(xp, fp)``; held values beyond either end."""
+def profile(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, cum: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``interp`` at ``x (B, E)``, its rate ``d/dx`` (the slope of its segment, the one to the
+    right at a breakpoint, zero where the table is held) and its integral from 0 to x, with
+    ``cum = cumulative(xp, fp)``: one segment search for the three."""
     x0, x1, f0, f1, i = _segment(x, xp, fp)
+    k = (f1 - f0) / (x1 - x0)
     s = np.clip(x, x0, x1) - x0
     c = np.take_along_axis(cum, i, axis=-1)[..., 0]
-    return (c + s * (f0 + 0.5 * (f1 - f0) * s / (x1 - x0)) + f1 * np.maximum(x - x1, 0.0)
-            + f0 * np.minimum(x - x0, 0.0))
+    integral = c + s * (f0 + 0.5 * k * s) + f1 * np.maximum(x - x1, 0.0) + f0 * np.minimum(x - x0, 0.0)
+    return f0 + k * s, np.where((x >= x0) & (x < x1), k, 0.0), integral
 
 
 def grid_interp(grids: tuple[np.ndarray, ...], values: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -116,21 +116,16 @@ def interp(x, a, i, j, K):
 
 
 @njit(**SMALL)
-def slope(x, a, i, j, K):
-    """``core.tables.interp_slope`` for one element."""
-    k0 = segment(x, a, i, K)
-    x0, x1 = a[i + k0], a[i + k0 + 1]
-    return (a[j + k0 + 1] - a[j + k0]) / (x1 - x0) if x0 <= x < x1 else 0.0
-
-
-@njit(**SMALL)
-def integral(x, a, i, j, c, K):
-    """``core.tables.interp_integral`` for one element, its ``cumulative`` at ``a[c:c+K]``."""
+def profile(x, a, i, j, c, K):
+    """``core.tables.profile`` for one element: value, rate and integral from 0, the breakpoints
+    at ``a[i:i+K]``, the values at ``a[j:j+K]``, their ``cumulative`` at ``a[c:c+K]``."""
     k0 = segment(x, a, i, K)
     x0, x1 = a[i + k0], a[i + k0 + 1]
     f0, f1 = a[j + k0], a[j + k0 + 1]
+    k = (f1 - f0) / (x1 - x0)
     s = min(max(x, x0), x1) - x0
-    return a[c + k0] + s * (f0 + 0.5 * (f1 - f0) * s / (x1 - x0)) + f1 * max(x - x1, 0.0) + f0 * min(x - x0, 0.0)
+    integral = a[c + k0] + s * (f0 + 0.5 * k * s) + f1 * max(x - x1, 0.0) + f0 * min(x - x0, 0.0)
+    return f0 + k * s, (k if x0 <= x < x1 else 0.0), integral
 
 
 @njit(**SMALL)
