@@ -13,6 +13,8 @@ from core.model import Model
 from core.simulate import FAILED, Result
 from scenario.schema import Scenario
 
+LOAD_AXES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")     # SPEC 13: the joint frame fixed in A
+
 
 def scenario_meta(sc: Scenario, campaign_id: str) -> dict[str, str]:
     """File metadata: campaign id, scenario JSON, its sha256, the software version."""
@@ -55,6 +57,11 @@ def sample_columns(res: Result, model: Model, sample_ids: np.ndarray,
         for j, name in enumerate(res.joint_names):
             cols[f"{key}.{name}"] = arr[:, j] * scale
             units[f"{key}.{name}"] = unit
+    for key, arr in (("joint_load_max", res.joint_load_max), ("joint_load_min", res.joint_load_min)):
+        for j, name in enumerate(res.joint_names):
+            for k, axis in enumerate(LOAD_AXES):
+                cols[f"{key}.{name}.{axis}"] = arr[:, j, k]
+                units[f"{key}.{name}.{axis}"] = "N" if k < 3 else "N m"
     rates = np.where(failed[:, None, None], np.nan, res.y_end[..., 10:13])
     for n, name in enumerate(model.body_names):
         for k, axis in enumerate("pqr"):
@@ -98,6 +105,11 @@ def history_columns(res: Result, model: Model, sample_ids: np.ndarray) -> tuple[
         cols[f"joint_force.{name}"] = np.repeat(jf[:, j], N)
         cols[f"joint_moment.{name}"] = np.repeat(jm[:, j], N)
         units[f"joint_force.{name}"], units[f"joint_moment.{name}"] = "N", "N m"
+    jl = np.concatenate(h.joint_load)
+    for j, name in enumerate(res.joint_names):
+        for k, axis in enumerate(LOAD_AXES):
+            cols[f"joint_load.{name}.{axis}"] = np.repeat(jl[:, j, k], N)
+            units[f"joint_load.{name}.{axis}"] = "N" if k < 3 else "N m"
     cl = np.concatenate(h.clearance)
     for i, name in enumerate(model.clearance.pair_names):
         cols[f"clearance.{name}"] = np.repeat(cl[:, i], N)

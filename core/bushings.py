@@ -5,7 +5,8 @@ damping in the stack axes fixed in A. The translational deflection ``gap_A`` is 
 copy of the bushing point from A's, the rotational one ``theta`` the rotation vector of
 ``q_A^-1 q_B``; both are zero at t = 0. The force acts at B's copy of the point (on B, minus on A)
 and the couple on B (minus on A). Power ``f_A . d(gap_A)/dt + m_A . w_rel_A``. A bushing releases at
-its time or when its force or moment reaches its limit (events).
+its time or when its force or moment reaches its limit (events). Its load per axis on B is
+``(f_A, m_A)``, A's stack axes (SPEC 13's ``joint_load_*``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from core.fused import header
 from core.fused.cache import njit
 from core.fused.kin import W_R, W_T, W_WW, pair_load, point
 from core.fused.power import add_power
-from core.fused.vec import SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_rotation_vector, sub
+from core.fused.vec import SMALL, add_to, at, cross, dot, mul, mul_t, norm, relative_rotation_vector, store, sub
 from core.limits import fused_limit, limit
 from core.loads import Loads, pair_loads
 
@@ -38,6 +39,7 @@ A_BF = header.block("bushings", "a", "bushing_force", lambda d: d.U)
 A_BM = header.block("bushings", "a", "bushing_moment", lambda d: d.U)
 A_BG = header.block("bushings", "a", "bushing_gap", lambda d: d.U)
 A_BR = header.block("bushings", "a", "bushing_turn", lambda d: d.U)
+A_BL = header.block("bushings", "a", "bushing_load", lambda d: 6 * d.U)   # (f_A, m_A) on B, A's stack axes
 E_BU_FORCE = header.events("bushings", "bushing_force", lambda d: d.U)
 E_BU_MOMENT = header.events("bushings", "bushing_moment", lambda d: d.U)
 
@@ -50,7 +52,7 @@ def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
     if not (U and mode.bushing_engaged.any()):
         zero = np.zeros((B, U))
         return Loads(None, None, None, dict(bushing_force=zero, bushing_moment=zero, bushing_gap=zero,
-                                            bushing_turn=zero))
+                                            bushing_turn=zero, bushing_load=np.zeros((B, U, 6))))
     a, b = model.bushing_body_a, model.bushing_body_b
     loc = params["bushing_location"]
     pa = points(kin, a, loc, params["body_cg"])
@@ -70,7 +72,8 @@ def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
     F, T = pair_loads(kin, a, b, pb.p_W, np.einsum("buij,buj->bui", R_A, f_A), np.einsum("buij,buj->bui", R_A, m_A))
     aux = dict(bushing_force=np.linalg.norm(f_A, axis=-1), bushing_moment=np.linalg.norm(m_A, axis=-1),
                bushing_gap=np.linalg.norm(gap_A, axis=-1) * on[..., 0],
-               bushing_turn=np.linalg.norm(theta, axis=-1) * on[..., 0])
+               bushing_turn=np.linalg.norm(theta, axis=-1) * on[..., 0],
+               bushing_load=np.concatenate((f_A, m_A), axis=-1))
     return Loads(F, T, np.sum(f_A * gapdot_A, axis=-1) + np.sum(m_A * w_rel_A, axis=-1), aux)
 
 
@@ -85,6 +88,9 @@ def fused_loads(t, y, p, st, w, m, aux):
 def _one(y, p, st, w, m, aux, u):
     fa, ma, ga, ta = st[A_BF] + u, st[A_BM] + u, st[A_BG] + u, st[A_BR] + u
     aux[fa], aux[ma], aux[ga], aux[ta] = 0.0, 0.0, 0.0, 0.0
+    load = st[A_BL] + 6 * u
+    for i in range(6):
+        aux[load + i] = 0.0
     if m[st[M_BU_ENGAGED] + u] == 0.0 or p[st[P_BU_ON] + u] == 0.0:
         return
     a, b = st[st[S_BU_A] + u], st[st[S_BU_B] + u]
@@ -107,6 +113,8 @@ def _one(y, p, st, w, m, aux, u):
     add_to(w, st[W_T] + 3 * b, m_W)
     add_to(w, st[W_T] + 3 * a, m_W, -1.0)
     aux[fa], aux[ma], aux[ga], aux[ta] = norm(f_A), norm(m_A), norm(gap), norm(theta)
+    store(aux, load, f_A)
+    store(aux, load + 3, m_A)
     add_power(st, aux, dot(f_A, gapdot) + dot(m_A, w_rel))
 
 

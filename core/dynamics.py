@@ -49,6 +49,7 @@ class Aux(NamedTuple):
     joint_drift_rot: np.ndarray   # (B, L) rad-like, |rotational violation|
     joint_travel: np.ndarray      # (B, L) m
     joint_angle: np.ndarray       # (B, L) rad
+    joint_load: np.ndarray        # (B, L, 6) N, N m: the load on B in the joint frame fixed in A (Fx..Mz)
     spring_s: np.ndarray          # (B, S)
     spring_law: np.ndarray        # (B, S) N, spring law before contact
     pusher_s: np.ndarray          # (B, P)
@@ -56,6 +57,7 @@ class Aux(NamedTuple):
     bushing_moment: np.ndarray    # (B, U)
     bushing_gap: np.ndarray       # (B, U) m, |translational deflection|
     bushing_turn: np.ndarray      # (B, U) rad, |rotational deflection|
+    bushing_load: np.ndarray      # (B, U, 6) N, N m: (f_A, m_A) on B, A's stack axes
     propellant: np.ndarray        # (B, N) kg, propellant not yet spent, unclamped (core.propellant)
     redundant: np.ndarray         # (B,) bool
     power: np.ndarray             # (B, 2) W, the loads' power and absolute power (core.power)
@@ -102,6 +104,10 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         d = mp.offset
         rel = cross(dw_B, d) + cross(w_B, cross(w_B, d)) + 2.0 * cross(w_B, mp.drift) + mp.drift_rate
         acc = acc - np.einsum("bnij,bnj->bni", R, rel)
+    fixed = model.body_fixed
+    if fixed.any():     # the ground: held still, whatever acts on it (SPEC 12)
+        acc, dw_B = acc.copy(), dw_B.copy()
+        acc[:, fixed], dw_B[:, fixed] = 0.0, 0.0
     du = np.empty((B, N, 6))
     du[..., :3] = acc
     du[..., 3:] = np.einsum("bnij,bnj->bni", R, dw_B)
@@ -111,9 +117,12 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
         v_rel = kin.v_W      # the engines' frame is the balance's (core.power)
         before = rate_power(v_rel, w_B, du[..., :3], dw_B, mass, inertia)
         inv_I_W = R @ mp.inv_inertia @ np.swapaxes(R, -1, -2)
+        inv_mass = 1.0 / mass
+        if fixed.any():     # infinite mass: the constraint loads move only the other body
+            inv_I_W[:, fixed], inv_mass = 0.0, np.where(fixed, 0.0, inv_mass)
     else:
-        inv_I_W = None
-    aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, mass, offset_W, want_aux)
+        inv_I_W, inv_mass = None, None
+    aux_joint, redundant = _constraints(kin, model, params, mode, du, inv_I_W, inv_mass, offset_W, want_aux)
 
     dy = np.empty_like(y)
     dy[..., POS] = kin.v_W
@@ -131,15 +140,15 @@ def rhs(t: np.ndarray, y: np.ndarray, mode: Mode, model: Model, params: dict,
 
 
 def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np.ndarray,
-                 inv_I_W: np.ndarray | None, mass: np.ndarray, offset_W: np.ndarray | None,
+                 inv_I_W: np.ndarray | None, inv_mass: np.ndarray | None, offset_W: np.ndarray | None,
                  want_aux: bool) -> tuple[tuple, np.ndarray]:
     """Add the constraint accelerations to ``du`` in place; joint quantities for the metrics."""
     B, N = du.shape[:2]
     L = model.n_joint
     zeros = np.zeros((B, L))
     if L == 0 or not mode.joint_engaged.any():
-        return (zeros,) * 6, np.zeros(B, bool)
-    assert inv_I_W is not None      # formed by rhs whenever a joint is engaged
+        return (zeros,) * 6 + (np.zeros((B, L, 6)),), np.zeros(B, bool)
+    assert inv_I_W is not None and inv_mass is not None     # formed by rhs whenever a joint is engaged
     jr = joint_rows(kin, model, params)
     mask = (mode.joint_engaged[:, :, None] & static_row_mask(model)[None]).reshape(B, 6 * L)
     lam: np.ndarray = np.zeros((B, 6 * L))
@@ -151,16 +160,20 @@ def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np
             J[:, j, :, model.joint_body_b[j]] += jr.J_B[:, j]
         eta = params["baumgarte_eta"][:, None]
         c = -(jr.bias + 2.0 * eta[..., None] * jr.gdot + (eta ** 2)[..., None] * jr.g).reshape(B, 6 * L)
-        sol = cfe.solve(J.reshape(B, 6 * L, N, 6), 1.0 / mass, inv_I_W, du, c, mask, offset_W)
+        sol = cfe.solve(J.reshape(B, 6 * L, N, 6), inv_mass, inv_I_W, du, c, mask, offset_W)
         du += sol.du
         lam, redundant = sol.lam, sol.redundant
     lam = lam.reshape(B, L, 6)
-    force = np.linalg.norm(np.einsum("blk,blki->bli", lam[..., :3], jr.axes[:, :, :3]), axis=-1)
-    moment = np.linalg.norm(np.einsum("blk,blki->bli", lam[..., 3:], jr.axes[:, :, 3:]), axis=-1)
+    f_W = np.einsum("blk,blki->bli", lam[..., :3], jr.axes[:, :, :3])     # on B, at B's joint point
+    t_W = np.einsum("blk,blki->bli", lam[..., 3:], jr.axes[:, :, 3:])     # the couple on B
+    force, moment = np.linalg.norm(f_W, axis=-1), np.linalg.norm(t_W, axis=-1)
+    # per axis in the joint frame fixed in A: its axes (columns of joint_frame) seen in W
+    e_W = kin.R_WB[:, model.joint_body_a] @ params["joint_frame"]         # (B, L, 3, 3), columns
+    load = np.concatenate((np.einsum("blik,bli->blk", e_W, f_W), np.einsum("blik,bli->blk", e_W, t_W)), axis=-1)
     blocked = static_row_mask(model)[None] & mode.joint_engaged[:, :, None]
     drift = np.linalg.norm(np.where(blocked[..., :3], jr.g[..., :3], 0.0), axis=-1)
     drift_rot = np.linalg.norm(np.where(blocked[..., 3:], jr.g[..., 3:], 0.0), axis=-1)
-    return (force, moment, drift, drift_rot, jr.travel, jr.angle), redundant
+    return (force, moment, drift, drift_rot, jr.travel, jr.angle, load), redundant
 
 
 def point_separation(y: np.ndarray, body_a: np.ndarray, body_b: np.ndarray, loc: np.ndarray,

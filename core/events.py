@@ -58,7 +58,16 @@ def values(aux: Aux, mode: Mode, params: dict, model: Model, lay: Layout) -> np.
                                 ("joint_travel", aux.joint_travel, "joint_travel_limit", eng & model.joint_has_travel),
                                 ("joint_angle", aux.joint_angle, "joint_angle_limit", eng & model.joint_has_angle)):
         out[:, lay.groups[key]] = limit(value, params[lim], on)
+    out[:, lay.groups["joint_tension"]] = tension(aux, mode, params)
     return out
+
+
+def tension(aux: Aux, mode: Mode, params: dict) -> np.ndarray:
+    """The contacts' columns ``(B, L)`` (SPEC 12, ``release.on_tension``): the force an engaged
+    contact exerts on B along the joint's x axis fixed in A, over 1 N; it turns negative when A
+    would have to pull B. 1 for the other joints."""
+    live = mode.joint_engaged & params["joint_on_tension"]
+    return np.where(live, aux.joint_load[..., 0], 1.0)
 
 
 def live(ev0: np.ndarray, kink: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,8 +93,8 @@ def apply(fired: np.ndarray, mode: Mode, lay: Layout) -> tuple[np.ndarray, np.nd
     g = lay.groups
     mode.spring_contact[:] ^= fired[:, g["spring_contact"]]
     mode.pusher_contact[:] ^= fired[:, g["pusher_contact"]]
-    joints = (fired[:, g["joint_force"]] | fired[:, g["joint_moment"]]
-              | fired[:, g["joint_travel"]] | fired[:, g["joint_angle"]]) & mode.joint_engaged
+    joints = (fired[:, g["joint_force"]] | fired[:, g["joint_moment"]] | fired[:, g["joint_travel"]]
+              | fired[:, g["joint_angle"]] | fired[:, g["joint_tension"]]) & mode.joint_engaged
     bush = (fired[:, g["bushing_force"]] | fired[:, g["bushing_moment"]]) & mode.bushing_engaged
     mode.joint_engaged[:] &= ~joints
     mode.bushing_engaged[:] &= ~bush

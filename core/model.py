@@ -90,8 +90,10 @@ class Model:
     dt: float
     history_every: int
     aero: AeroModel | None = None     # tables of core.aero (None: no aerodynamic loads)
-    # (N,) bool: the body has propellant (core.propellant); None: no body has
+    # (N,) bool: the body has propellant (core.propellant)
     propellant_body: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    # (N,) bool: the body is the ground (SPEC 12), held still by both engines
+    body_fixed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     @property
     def n_body(self) -> int:

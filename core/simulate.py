@@ -41,6 +41,7 @@ class History:
     y: list = field(default_factory=list)         # (k, N, 13)
     joint_force: list = field(default_factory=list)   # (k, L + U)
     joint_moment: list = field(default_factory=list)
+    joint_load: list = field(default_factory=list)    # (k, L + U, 6) per axis (Result.joint_load_max)
     clearance: list = field(default_factory=list)     # (k, P)
     mass: list = field(default_factory=list)          # (k, N) kg, in a Result only
 
@@ -60,6 +61,8 @@ class Result:
     clearance_min_time: np.ndarray  # (B, P) s
     joint_force_max: np.ndarray   # (B, J) N
     joint_moment_max: np.ndarray  # (B, J) N m
+    joint_load_max: np.ndarray    # (B, J, 6) N, N m: Fx, Fy, Fz, Mx, My, Mz on B, the joint frame fixed in A
+    joint_load_min: np.ndarray    # (B, J, 6)
     joint_release_time: np.ndarray  # (B, J) s, nan if never
     joint_drift_max: np.ndarray   # (B, J) m
     joint_rotation_drift_max: np.ndarray  # (B, J) rad
@@ -112,6 +115,8 @@ class _Run:
         self.cl_time = np.zeros((B, P))
         self.f_max = np.zeros((B, L + U))
         self.m_max = np.zeros((B, L + U))
+        self.load_max = np.full((B, L + U, 6), -np.inf)     # signed extremes per axis (SPEC 13)
+        self.load_min = np.full((B, L + U, 6), np.inf)
         self.drift = np.zeros((B, L + U))
         self.drift_rot = np.zeros((B, L + U))
         self.work = np.zeros((B, QUADRATURES))
@@ -137,7 +142,7 @@ class _Run:
             self.error[r] = sub.error[i]
         h = sub.history
         self.history.sample.extend(rows[s] for s in h.sample)
-        for name in ("t", "y", "joint_force", "joint_moment", "clearance"):
+        for name in ("t", "y", "joint_force", "joint_moment", "joint_load", "clearance"):
             getattr(self.history, name).extend(getattr(h, name))
 
     def end_eval(self, t, y, mode, params):
@@ -199,6 +204,7 @@ def _kernel_history(run: _Run, points: dict[str, np.ndarray]) -> None:
         h.y.append(inertial(points["y"], points["t"], points["frame"], run.params["stack_velocity"][rows]))
         h.joint_force.append(points["force"])
         h.joint_moment.append(points["moment"])
+        h.joint_load.append(points["load"])
         h.clearance.append(points["clearance"])
 
 
@@ -438,6 +444,9 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     drift_rot = np.concatenate((aux.joint_drift_rot, aux.bushing_turn), axis=1)
     run.f_max[gi] = np.maximum(run.f_max[gi], force)
     run.m_max[gi] = np.maximum(run.m_max[gi], moment)
+    load = np.concatenate((aux.joint_load, aux.bushing_load), axis=1)
+    run.load_max[gi] = np.maximum(run.load_max[gi], load)
+    run.load_min[gi] = np.minimum(run.load_min[gi], load)
     run.drift[gi] = np.maximum(run.drift[gi], drift)
     run.drift_rot[gi] = np.maximum(run.drift_rot[gi], drift_rot)
     if run.model.clearance.n_pair:
@@ -464,6 +473,7 @@ def _record(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     h.y.append(inertial(run.y[rows], t[sel], run.mode.frame[rows], run.params["stack_velocity"][rows]))
     h.joint_force.append(np.concatenate((aux.joint_force, aux.bushing_force), axis=1)[sel])
     h.joint_moment.append(np.concatenate((aux.joint_moment, aux.bushing_moment), axis=1)[sel])
+    h.joint_load.append(np.concatenate((aux.joint_load, aux.bushing_load), axis=1)[sel])
     if run.model.clearance.n_pair:
         h.clearance.append(clearance.evaluate(kinematics(run.y[rows]), run.model.clearance,
                                               run.params.take(rows)))
@@ -478,7 +488,7 @@ def _in_order(h: History) -> History:
         return h
     by = np.lexsort((np.concatenate(h.t), np.concatenate(h.sample)))
     return History(**{name: [np.concatenate(getattr(h, name))[by]]
-                      for name in ("sample", "t", "y", "joint_force", "joint_moment", "clearance")})
+                      for name in ("sample", "t", "y", "joint_force", "joint_moment", "joint_load", "clearance")})
 
 
 def _cg_history(run: _Run, h: History) -> History:
@@ -486,13 +496,14 @@ def _cg_history(run: _Run, h: History) -> History:
     if not h.t:
         return h
     rows, t = h.sample[0], h.t[0]
+    fixed = run.model.body_fixed
     if not run.model.propellant_body.any():
-        h.mass = [run.params["body_mass"][rows]]
+        h.mass = [np.where(fixed, np.nan, run.params["body_mass"][rows])]
         return h
     p = run.params.take(rows)
     mp = propellant.after_run(t, run.model, p, run.release[rows])
     h.y = [propellant.cg_state(h.y[0], mp)]
-    h.mass = [mp.mass]
+    h.mass = [np.where(fixed, np.nan, mp.mass)]
     return h
 
 
@@ -523,6 +534,7 @@ def _result(run: _Run) -> Result:
         status=run.status, error=run.error, warnings=warnings,
         clearance_min=nan_if_failed(run.cl_min), clearance_min_time=nan_if_failed(run.cl_time),
         joint_force_max=nan_if_failed(run.f_max), joint_moment_max=nan_if_failed(run.m_max),
+        joint_load_max=nan_if_failed(run.load_max), joint_load_min=nan_if_failed(run.load_min),
         joint_release_time=run.release, joint_drift_max=nan_if_failed(run.drift),
         joint_rotation_drift_max=nan_if_failed(run.drift_rot),
         separation_distance_end=nan_if_failed(sep), separation_velocity_end=nan_if_failed(rate),
@@ -531,6 +543,6 @@ def _result(run: _Run) -> Result:
         t_end=run.t, steps=run.steps,
         energy_error=nan_if_failed(error), energy_error_rel=nan_if_failed(error_rel),
         history=_cg_history(run, _in_order(run.history)),
-        mass_end=nan_if_failed(end.mass),
-        propellant_end=nan_if_failed(np.maximum(end.remaining, 0.0)),
+        mass_end=nan_if_failed(np.where(model.body_fixed, np.nan, end.mass)),     # the ground has none
+        propellant_end=nan_if_failed(np.where(model.body_fixed, np.nan, np.maximum(end.remaining, 0.0))),
     )

@@ -116,9 +116,13 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
         P["stack_quaternion"] = quat.normalize(V.vec("stack.attitude.quaternion", st.attitude.quaternion))
 
     # bodies
-    P["body_mass"] = np.stack([V.num(f"bodies.{b.name}.mass", b.mass) for b in sc.bodies], axis=1)
-    P["body_cg"] = np.stack([V.vec(f"bodies.{b.name}.cg", b.cg) for b in sc.bodies], axis=1)
-    P["body_inertia"] = np.stack([_inertia(V, b) for b in sc.bodies], axis=1)
+    # a fixed body (the ground) has its reference point at the stack origin and unit mass
+    # properties that nothing reads: the engines hold it still (core.dynamics)
+    P["body_mass"] = np.stack([np.ones(B) if b.fixed else V.num(f"bodies.{b.name}.mass", b.mass)
+                               for b in sc.bodies], axis=1)
+    P["body_cg"] = np.stack([np.zeros((B, 3)) if b.fixed else V.vec(f"bodies.{b.name}.cg", b.cg)
+                             for b in sc.bodies], axis=1)
+    P["body_inertia"] = np.stack([np.tile(np.eye(3), (B, 1, 1)) if b.fixed else _inertia(V, b) for b in sc.bodies], axis=1)
     P["body_inv_inertia"] = np.linalg.inv(P["body_inertia"])
     _propellant(sc, V, P)
 
@@ -170,6 +174,7 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
         t_end=sc.simulation.t_end, dt=sc.simulation.dt, history_every=sc.simulation.history_every,
         aero=aero,
         propellant_body=np.array([b.propellant is not None for b in sc.bodies], bool),
+        body_fixed=np.array([b.fixed for b in sc.bodies], bool),
     )
     return model, Params(P)
 
@@ -221,7 +226,8 @@ def _joints(sc: Scenario, V: Values, P: dict, body_index: dict) -> dict:
     rot_rows = np.zeros((L, 3, 2), int)
     rot_used = np.zeros((L, 3), bool)
     loc, frame = [], []
-    rel = {k: [] for k in ("at", "force_limit", "moment_limit", "travel_limit", "angle_limit_deg")}
+    rel: dict[str, list] = {k: [] for k in ("at", "force_limit", "moment_limit", "travel_limit", "angle_limit_deg")}
+    tension: list[np.ndarray] = []
     for j, jt in enumerate(sc.joints):
         base = f"joints.{jt.name}"
         if jt.type == "custom":
@@ -239,7 +245,9 @@ def _joints(sc: Scenario, V: Values, P: dict, body_index: dict) -> dict:
         frame.append(joint_frame(axis, axis2, V.B))
         for k in rel:
             rel[k].append(_release(V, base, jt.release, k, np.pi / 180.0 if k.endswith("_deg") else 1.0))
+        tension.append(V.flag(f"{base}.release.on_tension", jt.release is not None and jt.release.on_tension))
     B = V.B
+    P["joint_on_tension"] = np.stack(tension, axis=1) if L else np.zeros((B, 0), bool)
     P["joint_location"] = np.stack(loc, axis=1) if L else np.zeros((B, 0, 3))
     P["joint_frame"] = np.stack(frame, axis=1) if L else np.zeros((B, 0, 3, 3))
     for k, name in (("at", "release_at"), ("force_limit", "force_limit"), ("moment_limit", "moment_limit"),

@@ -19,7 +19,7 @@ from scenario.problems import Problem
 from scenario.schema import Bernoulli, Scenario
 
 _TABLE_ENTRY = re.compile(r"\.aero\.(free|interaction)\.(axes|coefficients)\.")
-_STRUCTURAL = {"count"}   # ring point counts fix array shapes
+_STRUCTURAL = {"count", "fixed"}   # ring point counts fix array shapes; a fixed body is the ground
 _FIXED = {"name", "description", "simulation", "sampling", "criteria", "dispersions", "correlations"}
 
 

@@ -321,9 +321,10 @@ class Propellant(Strict):
 
 class Body(Strict):
     name: Name
-    mass: Positive
-    cg: Vec3
-    inertia: Inertia
+    mass: Positive | None = None         # required unless fixed (scenario.validation says so by field)
+    cg: Vec3 | None = None
+    inertia: Inertia | None = None
+    fixed: bool = False                  # SPEC 12: the ground, the inertial frame; no mass, cg or inertia
     geometry: list[Geometry] = []
     aero: Aero | None = None
     propellant: Propellant | None = None
@@ -337,6 +338,7 @@ class Release(Strict):
     moment_limit: Positive | None = None
     travel_limit: Positive | None = None
     angle_limit_deg: Positive | None = None
+    on_tension: bool = False     # SPEC 12: opens when its force on B along joint x turns tensile
 
 
 class Free(Strict):

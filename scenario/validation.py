@@ -78,7 +78,8 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
         if b.aero is not None and b.aero.interaction is not None and b.aero.interaction.relative_to not in bodies:
             out.append(Problem(f"bodies[{i}].aero.interaction.relative_to",
                                f"unknown body {b.aero.interaction.relative_to!r}"))
-        if b.propellant is not None:
+        out.extend(_mass_problems(b, f"bodies[{i}]"))
+        if b.propellant is not None and not b.fixed and b.mass is not None:
             out.extend(_propellant_problems(b, f"bodies[{i}]"))
     joints = {j.name for j in sc.joints}
 
@@ -89,6 +90,15 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
     for i, j in enumerate(sc.joints):
         for k, name in enumerate(j.bodies):
             body_ref(name, f"joints[{i}].bodies[{k}]")
+        if all(name in bodies and bodies[name].fixed for name in j.bodies):
+            out.append(Problem(f"joints[{i}].bodies", "joins two fixed bodies: one of them must move"))
+    if any(b.fixed for b in sc.bodies):
+        for key in ("velocity", "angular_velocity"):
+            if any(getattr(sc.stack, key)):
+                out.append(Problem(f"stack.{key}", "must be zero with a fixed body: the ground is the inertial frame"
+                                                   " and the other bodies start at rest on it"))
+        if all(b.fixed for b in sc.bodies):
+            out.append(Problem("bodies", "every body is fixed: nothing would move"))
     for i, f in enumerate(sc.forces):
         if isinstance(f, Thruster):
             body_ref(f.body, f"forces[{i}].body")
@@ -156,6 +166,16 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
                                                       f" {sc.sensitivity.samples * (len(sc.dispersions) + 2)}"
                                                       f" simulations is over the limit of {max_samples}"))
     return out
+
+
+def _mass_problems(b: Any, where: str) -> list[Problem]:
+    """A moving body needs its mass, cg and inertia; the ground (``fixed``) has none (SPEC 12)."""
+    given = [k for k in ("mass", "cg", "inertia", "propellant") if getattr(b, k) is not None]
+    if b.fixed:
+        return [Problem(f"{where}.{k}", "a fixed body is the ground: it has no mass, cg, inertia or propellant")
+                for k in given]
+    return [Problem(f"{where}.{k}", "required for a body that is not fixed")
+            for k in ("mass", "cg", "inertia") if k not in given]
 
 
 def _propellant_problems(b: Any, where: str) -> list[Problem]:

@@ -20,7 +20,7 @@ __all__ = ["RUNNING", "cache_dir", "integrate"]
 
 # the running arrays of core.simulate that the kernel reads and writes, in stepper.Out's order
 RUNNING = ("t", "y", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift", "drift_rot", "work",
-           "frame")
+           "frame", "load_max", "load_min")
 
 
 # samples per parameter block: the block of 1e5 samples was 290 MB, built in 2 s (4 % of the run,
@@ -39,7 +39,8 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
 
     ``out`` maps the names of ``RUNNING`` to the running arrays of ``core.simulate`` (``t (B,)``,
     ``y (B, N, 13)`` holding the initial states, ``steps``, ``cl_min``/``cl_time (B, P)``, and
-    ``release``/``f_max``/``m_max``/``drift (B, L + U)``, joints then bushings), initialised as
+    ``release``/``f_max``/``m_max``/``drift (B, L + U)``, ``load_max``/``load_min (B, L + U, 6)``, joints
+    then bushings), initialised as
     that path initialises them. ``history (B,)`` marks the samples whose history points are
     recorded. Returns the positions in ``idx`` that must be rerun by the numpy path, and the
     recorded points (``stepper.Hist``'s fields but ``on`` and ``n``, ``(k, ...)`` in record
@@ -85,4 +86,4 @@ def _history_buffers(model: Model, B: int, idx: np.ndarray, history: np.ndarray 
     J = model.n_joint + len(model.bushing_names)
     return stepper.Hist(on=on, n=np.zeros(1, np.int64), sample=np.zeros(H, np.int64), t=np.zeros(H),
                         y=np.zeros((H, model.n_body, 13)), frame=np.zeros((H, 3)), force=np.zeros((H, J)),
-                        moment=np.zeros((H, J)), clearance=np.zeros((H, model.clearance.n_pair)))
+                        moment=np.zeros((H, J)), load=np.zeros((H, J, 6)), clearance=np.zeros((H, model.clearance.n_pair)))

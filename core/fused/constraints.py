@@ -18,7 +18,7 @@ import numpy as np
 from core.cfe import EPS, REDUNDANT
 from core.fused import header
 from core.fused.cache import njit
-from core.fused.kin import N_BODY, W_INV_INERTIA_NOW, W_MASS_NOW, W_OFFSET_W, W_R, W_WW, point
+from core.fused.kin import N_BODY, S_FIXED, W_INV_INERTIA_NOW, W_MASS_NOW, W_OFFSET_W, W_R, W_WW, point
 from core.fused.vec import JIT, SMALL, add, add_to, at, cross, dot, mul, norm, scale, store, sub
 from core.joints import static_row_mask
 from core.limits import fused_limit
@@ -35,6 +35,7 @@ P_J_FLIM = header.param("joints", "joint_force_limit", ("L",), "N")
 P_J_MLIM = header.param("joints", "joint_moment_limit", ("L",), "N m")
 P_J_TLIM = header.param("joints", "joint_travel_limit", ("L",), "m")
 P_J_ALIM = header.param("joints", "joint_angle_limit", ("L",), "rad")
+P_J_TENSION = header.param("joints", "joint_on_tension", ("L",), "bool")
 S_J_A = header.topology("joints", "joint_body_a")
 S_J_B = header.topology("joints", "joint_body_b")
 S_J_BLOCKED = header.topology("joints", "joint_blocked", get=lambda model, d, at: static_row_mask(model))
@@ -48,10 +49,12 @@ A_JD = header.block("joints", "a", "joint_drift", lambda d: d.L)
 A_JTRAVEL = header.block("joints", "a", "joint_travel", lambda d: d.L)
 A_JANGLE = header.block("joints", "a", "joint_angle", lambda d: d.L)
 A_JDR = header.block("joints", "a", "joint_drift_rot", lambda d: d.L)
+A_JL = header.block("joints", "a", "joint_load", lambda d: 6 * d.L)      # on B, joint frame fixed in A
 E_J_FORCE = header.events("joints", "joint_force", lambda d: d.L)
 E_J_MOMENT = header.events("joints", "joint_moment", lambda d: d.L)
 E_J_TRAVEL = header.events("joints", "joint_travel", lambda d: d.L)
 E_J_ANGLE = header.events("joints", "joint_angle", lambda d: d.L)
+E_J_TENSION = header.events("joints", "joint_tension", lambda d: d.L)
 # scratch of the solve: K = 6 L candidate rows
 _K = lambda d: 6 * d.L  # noqa: E731
 W_DU = header.block("solve", "w", "accelerations", lambda d: 6 * d.N)
@@ -272,6 +275,8 @@ def clear(st, aux):
     for j in range(st[N_JOINT]):
         for key in (A_JF, A_JM, A_JD, A_JDR, A_JTRAVEL, A_JANGLE):
             aux[st[key] + j] = 0.0
+        for i in range(6):
+            aux[st[A_JL] + 6 * j + i] = 0.0
 
 
 @njit(**JIT)
@@ -288,8 +293,13 @@ def apply(y, p, st, w, mode, aux):
     K = 6 * L
     for n in range(st[N_BODY]):
         # R I^-1 R^T, the inverse inertia in inertial axes, one column of I^-1 R^T at a time
-        w[st[W_INV_M] + n] = 1.0 / w[st[W_MASS_NOW] + n]
         r, ii, out = st[W_R] + 9 * n, st[W_INV_INERTIA_NOW] + 9 * n, st[W_INV_I] + 9 * n
+        if st[st[S_FIXED] + n] != 0:     # the ground: infinite mass (core.dynamics.rhs)
+            w[st[W_INV_M] + n] = 0.0
+            for i in range(9):
+                w[out + i] = 0.0
+            continue
+        w[st[W_INV_M] + n] = 1.0 / w[st[W_MASS_NOW] + n]
         for k in range(3):
             col = mul(w, r, mul(w, ii, (w[r + 3 * k], w[r + 3 * k + 1], w[r + 3 * k + 2])))
             w[out + k], w[out + 3 + k], w[out + 6 + k] = col[0], col[1], col[2]
@@ -331,13 +341,19 @@ def apply(y, p, st, w, mode, aux):
                     t = add(t, v)
         aux[st[A_JF] + j] = norm(f)
         aux[st[A_JM] + j] = norm(t)
+        ra = st[W_R] + 9 * st[st[S_J_A] + j]
+        for k in range(3):
+            e = mul(w, ra, at(p, st[P_J_FRAME] + 9 * j + 3 * k))
+            aux[st[A_JL] + 6 * j + k] = dot(e, f)
+            aux[st[A_JL] + 6 * j + 3 + k] = dot(e, t)
     return True
 
 
 @njit(**SMALL)
 def fused_events(p, st, m, a, ev):
     """The joints' limit columns of one sample (``core.events.values``): force, moment, and the
-    travel of sliders and cylindricals and the angle of hinges, each over its limit."""
+    travel of sliders and cylindricals and the angle of hinges, each over its limit; and a
+    contact's tension column (``core.events.tension``)."""
     cf, cm, ct, ca = st[E_J_FORCE], st[E_J_MOMENT], st[E_J_TRAVEL], st[E_J_ANGLE]
     for j in range(st[N_JOINT]):
         eng = m[st[M_ENGAGED] + j] != 0.0
@@ -345,3 +361,4 @@ def fused_events(p, st, m, a, ev):
         ev[cm + j] = fused_limit(a[st[A_JM] + j], p[st[P_J_MLIM] + j], eng)
         ev[ct + j] = fused_limit(a[st[A_JTRAVEL] + j], p[st[P_J_TLIM] + j], eng and st[st[S_J_TRAVEL] + j] != 0)
         ev[ca + j] = fused_limit(a[st[A_JANGLE] + j], p[st[P_J_ALIM] + j], eng and st[st[S_J_ANGLE] + j] != 0)
+        ev[st[E_J_TENSION] + j] = a[st[A_JL] + 6 * j] if eng and p[st[P_J_TENSION] + j] != 0.0 else 1.0

@@ -14,6 +14,7 @@ from core.fused.cache import njit
 from core.fused.constraints import W_DU
 from core.fused.kin import (
     N_BODY,
+    S_FIXED,
     W_F,
     W_INERTIA_NOW,
     W_INV_INERTIA_NOW,
@@ -71,6 +72,8 @@ def rhs(t, y, dy, p, st, w, m, aux):
             rel = add(add(cross(dw_B, d), cross(w_B, cross(w_B, d))),
                       add(scale(2.0, cross(w_B, at(w, st[propellant.W_U] + 3 * n))), at(w, st[propellant.W_S] + 3 * n)))
             acc = sub(acc, mul(w, r, rel))
+        if st[st[S_FIXED] + n] != 0:     # the ground: held still (core.dynamics.rhs)
+            acc, dw_B = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         qw, qx, qy, qz = y[n, 6], y[n, 7], y[n, 8], y[n, 9]
         dy[n, 0], dy[n, 1], dy[n, 2] = y[n, 3], y[n, 4], y[n, 5]
         dy[n, 3], dy[n, 4], dy[n, 5] = acc[0], acc[1], acc[2]

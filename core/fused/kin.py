@@ -12,6 +12,7 @@ P_MASS = header.param("bodies", "body_mass", ("N",), "kg")
 P_CG = header.param("bodies", "body_cg", ("N", 3), "m")
 P_INERTIA = header.param("bodies", "body_inertia", ("N", 3, 3), "kg m2")
 P_INV_INERTIA = header.param("bodies", "body_inv_inertia", ("N", 3, 3), "1/(kg m2)")
+S_FIXED = header.topology("bodies", "body_fixed")                       # the ground (SPEC 12)
 W_R = header.block("bodies", "w", "rotation", lambda d: 9 * d.N)        # R_WB, row-major
 W_WW = header.block("bodies", "w", "rate_inertial", lambda d: 3 * d.N)  # w_W
 W_F = header.block("bodies", "w", "force", lambda d: 3 * d.N)           # applied forces, inertial

@@ -19,6 +19,7 @@ from core import bushings, propellant, pushers, springs
 from core.bushings import (
     A_BF,
     A_BG,
+    A_BL,
     A_BM,
     A_BR,
     E_BU_FORCE,
@@ -36,10 +37,12 @@ from core.fused.constraints import (
     A_JD,
     A_JDR,
     A_JF,
+    A_JL,
     A_JM,
     E_J_ANGLE,
     E_J_FORCE,
     E_J_MOMENT,
+    E_J_TENSION,
     E_J_TRAVEL,
     M_ENGAGED,
     N_JOINT,
@@ -71,12 +74,13 @@ from core.thrusters import (
 )
 
 Out = namedtuple("Out", ["t", "y", "status", "steps", "release", "cl_min", "cl_time", "f_max", "m_max", "drift",
-                         "drift_rot", "work", "frame"])
+                         "drift_rot", "work", "frame", "load_max", "load_min"])
 
 # the recorded history points of the history samples (``on (B,)``), appended as they are recorded:
 # ``n (1,)`` rows so far, ``sample (H,)``, ``t (H,)``, ``y (H, N, 13)`` and ``frame (H, 3)`` in the
-# engines' frame, ``force``/``moment (H, L + U)`` joints then bushings, ``clearance (H, P)``
-Hist = namedtuple("Hist", ["on", "n", "sample", "t", "y", "frame", "force", "moment", "clearance"])
+# engines' frame, ``force``/``moment (H, L + U)`` joints then bushings, ``load (H, L + U, 6)`` per axis,
+# ``clearance (H, P)``
+Hist = namedtuple("Hist", ["on", "n", "sample", "t", "y", "frame", "force", "moment", "load", "clearance"])
 
 DONE, DEFER = 0, 2
 INF = math.inf
@@ -275,7 +279,7 @@ def apply(t, fired, p, st, m, release_times):
             m[st[M_PU_CONTACT] + e] = 1.0 - m[st[M_PU_CONTACT] + e]
     cf, cm, ct, ca = st[E_J_FORCE], st[E_J_MOMENT], st[E_J_TRAVEL], st[E_J_ANGLE]
     for j in range(st[N_JOINT]):
-        hit = fired[cf + j] or fired[cm + j] or fired[ct + j] or fired[ca + j]
+        hit = fired[cf + j] or fired[cm + j] or fired[ct + j] or fired[ca + j] or fired[st[E_J_TENSION] + j]
         if hit and m[st[M_ENGAGED] + j] != 0.0:
             release(t, j, p, st, m, release_times)
     bf, bm = st[E_BU_FORCE], st[E_BU_MOMENT]
@@ -312,18 +316,24 @@ def settle(t, y, k, p, st, w, m, a, ev, fired, release_times):
 @njit(**JIT)
 def metrics(t, y, p, st, w, a, cl, tally):
     """Fold an accepted state into the running maxima and clearance minima ``tally`` (see ``one``)."""
-    f_max, m_max, drift, drift_rot, cl_min, cl_time = tally
+    f_max, m_max, drift, drift_rot, cl_min, cl_time, load_max, load_min = tally
     for j in range(st[N_JOINT]):
         f_max[j] = max(f_max[j], a[st[A_JF] + j])
         m_max[j] = max(m_max[j], a[st[A_JM] + j])
         drift[j] = max(drift[j], a[st[A_JD] + j])
         drift_rot[j] = max(drift_rot[j], a[st[A_JDR] + j])
+        for i in range(6):
+            load_max[j, i] = max(load_max[j, i], a[st[A_JL] + 6 * j + i])
+            load_min[j, i] = min(load_min[j, i], a[st[A_JL] + 6 * j + i])
     L = st[N_JOINT]
     for u in range(st[N_BUSHING]):
         f_max[L + u] = max(f_max[L + u], a[st[A_BF] + u])
         m_max[L + u] = max(m_max[L + u], a[st[A_BM] + u])
         drift[L + u] = max(drift[L + u], a[st[A_BG] + u])
         drift_rot[L + u] = max(drift_rot[L + u], a[st[A_BR] + u])
+        for i in range(6):
+            load_max[L + u, i] = max(load_max[L + u, i], a[st[A_BL] + 6 * u + i])
+            load_min[L + u, i] = min(load_min[L + u, i], a[st[A_BL] + 6 * u + i])
     if st[N_PAIR]:
         kin.kinematics(y, st, w)
         distance.evaluate(y, p, st, w, cl)
@@ -349,9 +359,14 @@ def record(b, t, y, p, st, w, m, a, cl, hist):
     for j in range(L):
         hist.force[r, j] = a[st[A_JF] + j]
         hist.moment[r, j] = a[st[A_JM] + j]
+    for j in range(L):
+        for i in range(6):
+            hist.load[r, j, i] = a[st[A_JL] + 6 * j + i]
     for u in range(st[N_BUSHING]):
         hist.force[r, L + u] = a[st[A_BF] + u]
         hist.moment[r, L + u] = a[st[A_BM] + u]
+        for i in range(6):
+            hist.load[r, L + u, i] = a[st[A_BL] + 6 * u + i]
     if st[N_PAIR]:
         kin.kinematics(y, st, w)
         distance.evaluate(y, p, st, w, cl)
@@ -456,7 +471,8 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
     y, k, S, T = Y[0], Y[1], Y[2:6], Y[6:10]
     y1, k1 = T[0], T[1]
     rel, work = out.release[b], out.work[b]
-    tally = (out.f_max[b], out.m_max[b], out.drift[b], out.drift_rot[b], out.cl_min[b], out.cl_time[b])
+    tally = (out.f_max[b], out.m_max[b], out.drift[b], out.drift_rot[b], out.cl_min[b], out.cl_time[b],
+             out.load_max[b], out.load_min[b])
     t_end, tol = const(p, st, C_T_END), const(p, st, C_TOL)
     dt, free_dt = const(p, st, C_DT), const(p, st, C_FREE_DT)
     _copy2(y, out.y[b])

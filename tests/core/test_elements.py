@@ -127,7 +127,7 @@ def test_kernel_loads_are_the_numpy_loads_field_by_field(element, seed):
         agree(f"{label}.{field}", k, r)
     assert set(got[3]) == set(ref[3]), f"{label}: declared aux {sorted(got[3])} vs numpy aux {sorted(ref[3])}"
     for key in ref[3]:
-        agree(f"{label}.aux.{key}", got[3][key], ref[3][key])
+        agree(f"{label}.aux.{key}", got[3][key], ref[3][key].reshape(got[3][key].shape))
     assert np.abs(ref[0]).max() > 0.0 or element is thrusters   # the states exercise the element
 
 

@@ -27,7 +27,8 @@ from tests.helpers import FREEDOM_CASES, WELD, bushing, thruster, two_bodies
 
 FIELDS = ("y_end", "t_end", "clearance_min", "clearance_min_time", "joint_force_max", "joint_moment_max",
           "joint_release_time", "joint_drift_max", "separation_distance_end", "separation_velocity_end",
-          "relative_angle_end", "joint_rotation_drift_max", "energy_error_rel")
+          "relative_angle_end", "joint_rotation_drift_max", "energy_error_rel", "joint_load_max", "joint_load_min",
+          "mass_end", "propellant_end")
 
 
 def both(model, params, history=(), handed_back=()):
@@ -165,7 +166,7 @@ def _points(h):
     """A history's points in (sample, t) order (the engines record them in different orders)."""
     order = np.lexsort((np.concatenate(h.t), np.concatenate(h.sample)))
     return {name: np.concatenate(getattr(h, name))[order]
-            for name in ("sample", "t", "y", "joint_force", "joint_moment", "clearance")}
+            for name in ("sample", "t", "y", "joint_force", "joint_moment", "joint_load", "clearance")}
 
 
 @pytest.mark.parametrize("name", ["stage_skirt.yaml", "lea_pusher.yaml", "lea_hypersonic.yaml"])
@@ -182,7 +183,7 @@ def test_the_kernel_records_the_histories_of_the_numpy_path(name):
     np.testing.assert_array_equal(got["sample"], want["sample"])
     assert set(got["sample"].tolist()) == {1, 4} and len(got["t"]) > 20
     np.testing.assert_allclose(got["t"], want["t"], rtol=0, atol=1e-12)
-    for field in ("y", "joint_force", "joint_moment", "clearance"):
+    for field in ("y", "joint_force", "joint_moment", "joint_load", "clearance"):
         scale = max(1.0, float(np.abs(want[field]).max(initial=0.0)))
         np.testing.assert_allclose(got[field], want[field], rtol=1e-9, atol=1e-9 * scale, err_msg=field)
 
@@ -355,3 +356,22 @@ def test_minimum_clearance_time_of_a_plateau_is_its_start(engine):
     res = simulate(*compile_scenario(validate(doc), None, 2), engine=engine)
     np.testing.assert_allclose(res.clearance_min, 0.4, atol=1e-9)
     assert res.clearance_min_time.tolist() == [[0.0], [0.0]]
+
+
+def test_the_ground_and_a_contact_that_only_pushes_on_both_engines():
+    """A sled on a rail fixed to the ground (tests/core/test_joint_loads.py), three masses, and the
+    same rail as a contact that opens on tension: every metric, per-axis loads included, to 1e-9."""
+    from tests.core.test_joint_loads import rail
+    doc = rail()
+    masses = {"bodies.sled.mass": np.array([150.0, 200.0, 260.0])}
+    assert_same(*both(*compile_scenario(validate(doc), masses, 3)))
+    doc["joints"][0]["release"] = {"on_tension": True}
+    doc["joints"][0]["type"] = "weld"
+    doc["environment"]["gravity"]["vector"] = [-9.81, 0.0, 0.0]      # a ramped jack lifts the sled off its seat
+    jack = doc["forces"][0]
+    jack.pop("force_vs_extension")
+    jack["force_vs_time"] = {"time": [0.0, 1.0], "force": [0.0, 5000.0]}
+    fast, ref = both(*compile_scenario(validate(doc), masses, 3))
+    assert_same(fast, ref)
+    # the seat opens when the jack's force reaches the weight, m g / (5000 N/s)
+    np.testing.assert_allclose(ref.joint_release_time[:, 0], masses["bodies.sled.mass"] * 9.81 / 5000.0, atol=1e-9)
