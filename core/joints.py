@@ -34,7 +34,7 @@ class Rows(NamedTuple):
     g: np.ndarray          # (B, L, 6)     position-level violation
     gdot: np.ndarray       # (B, L, 6)
     axes: np.ndarray       # (B, L, 6, 3)  direction of each row's force (0:3) or torque (3:6)
-    travel: np.ndarray     # (B, L) m, along joint x fixed in A
+    travel: np.ndarray     # (B, L) m, along joint x fixed in A (a custom joint's first free translation)
     angle: np.ndarray      # (B, L) rad, about joint x (hinge)
     P_B: np.ndarray        # (B, L, 3) joint point fixed in B
     P_A: np.ndarray        # (B, L, 3) joint point fixed in A
@@ -94,7 +94,9 @@ def rows(kin: Kinematics, model: Model, params: dict) -> Rows:
     J_B[:, :, 3:, 3:] = n
     J_A[:, :, 3:, 3:] = -n
 
-    travel = np.sum(E_A[:, :, 0] * d[:, :, 0], axis=-1)
+    # along joint x, or a custom joint's first free translation (Model.joint_travel_axis)
+    axis = np.take_along_axis(E_A, model.joint_travel_axis[None, :, None, None], axis=2)[:, :, 0]
+    travel = np.sum(axis * d[:, :, 0], axis=-1)
     # hinge angle: B's y axis seen in A's (y, z) plane, right-handed about x
     angle = np.arctan2(np.sum(E_A[:, :, 2] * E_B[:, :, 1], axis=-1),
                        np.sum(E_A[:, :, 1] * E_B[:, :, 1], axis=-1))

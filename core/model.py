@@ -65,6 +65,7 @@ class Model:
     joint_rot_used: np.ndarray        # (L, 3) bool
     joint_has_travel: np.ndarray      # (L,) bool, slider / cylindrical
     joint_has_angle: np.ndarray       # (L,) bool, hinge
+    joint_travel_axis: np.ndarray     # (L,) int, the joint-frame axis of the travel (x but for custom joints)
     # springs (S) and pushers (P): elements between two bodies along a direction fixed in A
     spring_names: tuple[str, ...]
     spring_body_a: np.ndarray

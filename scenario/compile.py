@@ -255,8 +255,8 @@ def _joints(sc: Scenario, V: Values, P: dict, body_index: dict) -> dict:
         P[f"joint_{name}"] = np.stack(rel[k], axis=1) if L else np.zeros((B, 0))
     return dict(
         joint_trans_blocked=trans, joint_rot_rows=rot_rows, joint_rot_used=rot_used,
-        joint_has_travel=np.array([j.type in ("slider", "cylindrical") or
-                                   (j.type == "custom" and "x" in j.free.translation) for j in sc.joints], bool),
+        joint_has_travel=np.array([j.free_translation() for j in sc.joints], bool),
+        joint_travel_axis=np.array([j.travel_axis() for j in sc.joints], int),
         joint_has_angle=np.array([j.type == "hinge" for j in sc.joints], bool),
     )
 

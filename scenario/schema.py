@@ -373,16 +373,21 @@ class Joint(Strict):
         if self.type == "custom" and self.free is None:
             raise ValueError("free: required for a custom joint")
         if self.release is not None:
-            if self.release.travel_limit is not None and not self.translation_along_x():
-                raise ValueError("release.travel_limit: only for slider and cylindrical joints")
+            if self.release.travel_limit is not None and not self.free_translation():
+                raise ValueError("release.travel_limit: only for joints with a free translation"
+                                 " (slider, cylindrical, custom)")
             if self.release.angle_limit_deg is not None and self.type != "hinge":
                 raise ValueError("release.angle_limit_deg: only for hinge joints")
         if self.bodies[0] == self.bodies[1]:
             raise ValueError("bodies: a joint needs two different bodies")
         return self
 
-    def translation_along_x(self) -> bool:
-        return self.type in ("slider", "cylindrical")
+    def free_translation(self) -> bool:
+        return self.type in ("slider", "cylindrical") or (self.type == "custom" and bool(self.free.translation))
+
+    def travel_axis(self) -> int:
+        """The joint-frame axis of ``joint_travel``: x, or a custom joint's first free translation."""
+        return "xyz".index(self.free.translation[0]) if self.type == "custom" and self.free.translation else 0
 
 
 # -- force elements --------------------------------------------------------------------------

@@ -42,6 +42,7 @@ S_J_BLOCKED = header.topology("joints", "joint_blocked", get=lambda model, d, at
 S_J_ROT = header.topology("joints", "joint_rot_rows", get=lambda model, d, at: np.asarray(model.joint_rot_rows, int))
 S_J_TRAVEL = header.topology("joints", "joint_has_travel")
 S_J_ANGLE = header.topology("joints", "joint_has_angle")
+S_J_TRAVEL_AXIS = header.topology("joints", "joint_travel_axis")
 M_ENGAGED = header.block("joints", "m", "joint_engaged", lambda d: d.L)
 A_JF = header.block("joints", "a", "joint_force", lambda d: d.L)
 A_JM = header.block("joints", "a", "joint_moment", lambda d: d.L)
@@ -114,7 +115,7 @@ def assemble(y, p, st, w, mode, aux):
         rhoA_d = add(arm_a, d)
         centripetal = sub(cross(wB, cross(wB, arm_b)), cross(wA, cross(wA, arm_a)))
         ea, eb = st[W_EA], st[W_EB]
-        aux[st[A_JTRAVEL] + j] = dot(at(w, ea), d)
+        aux[st[A_JTRAVEL] + j] = dot(at(w, ea + 3 * st[st[S_J_TRAVEL_AXIS] + j]), d)
         aux[st[A_JANGLE] + j] = math.atan2(dot(at(w, ea + 6), at(w, eb + 3)), dot(at(w, ea + 3), at(w, eb + 3)))
         drift2 = 0.0
         for k in range(3):

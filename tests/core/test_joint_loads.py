@@ -222,3 +222,31 @@ def test_bad_grounds_name_their_field(change, field):
     with pytest.raises(ScenarioError) as err:
         validate(doc)
     assert field in [p.path for p in err.value.problems], err.value
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_travel_limit_of_a_custom_joint_along_its_free_translation(engine):
+    """A custom joint free along y only, B pushed along y through its cg: nothing loads the joint,
+    B travels F t^2 / (2 m_B) along the joint's y and is released at t = sqrt(2 L m_B / F)."""
+    F, mB, L = 800.0, 400.0, 0.05
+    doc = two_bodies([{"name": "guide", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "custom",
+                       "free": {"translation": ["y"]}, "release": {"travel_limit": L}}],
+                     [{"name": "push", "type": "thruster", "body": "b", "point": [1.2, 0.0, 0.0], "direction": [0, 1, 0],
+                       "thrust": {"time": [0.0, 10.0], "force": [F, F]}}], t_end=0.6, dt=1e-3, history_every=10)
+    doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
+    doc["stack"] = {"position": [0.0, 0.0, 0.0], "velocity": [0.0, 0.0, 0.0],
+                    "attitude": {"quaternion": [1.0, 0.0, 0.0, 0.0]}, "angular_velocity": [0.0, 0.0, 0.0]}
+    res, _, _ = run(doc, engine=engine)
+    assert res.joint_release_time[0, 0] == pytest.approx(np.sqrt(2 * L * mB / F), abs=1e-9)
+    np.testing.assert_allclose(res.joint_load_max[0, 0], 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("joint", [{"type": "weld"}, {"type": "custom", "free": {"rotation": ["x"]}}])
+def test_travel_limit_needs_a_free_translation(joint):
+    from scenario.problems import ScenarioError
+    from scenario.validation import validate
+    doc = two_bodies([{"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], **joint,
+                       "release": {"travel_limit": 0.1}}])
+    with pytest.raises(ScenarioError) as err:
+        validate(doc)
+    assert "joints[0].release.travel_limit" in [p.path for p in err.value.problems], err.value
