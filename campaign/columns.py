@@ -14,6 +14,8 @@ from core.simulate import FAILED, Result
 from scenario.schema import Scenario
 
 LOAD_AXES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")     # SPEC 13: the joint frame fixed in A
+# the histories' columns with a value per body (state in y's order, then mass); the others, one per instant
+HISTORY_BODY_COLUMNS = ("x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r", "mass")
 
 
 def scenario_meta(sc: Scenario, campaign_id: str) -> dict[str, str]:
@@ -91,7 +93,7 @@ def history_columns(res: Result, model: Model, sample_ids: np.ndarray) -> tuple[
         "t": np.repeat(t, N),
         "body": np.tile(np.array(model.body_names, dtype=object), len(t)).tolist(),
     }
-    names = ("x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r")
+    names = HISTORY_BODY_COLUMNS[:13]
     unit = ("m",) * 3 + ("m/s",) * 3 + ("",) * 4 + ("rad/s",) * 3
     for k, (name, u) in enumerate(zip(names, unit, strict=True)):
         cols[name] = y[..., k].reshape(-1)

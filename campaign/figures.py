@@ -154,3 +154,18 @@ def histories(hist: pd.DataFrame, body_a: str, body_b: str, joint: str, releases
     axes[0].legend(fontsize=7)
     fig.suptitle(f"Time histories, {body_b} relative to {body_a} (releases dashed)")
     return fig
+
+
+def overlay(channel: str, unit: str, t: np.ndarray, measured: np.ndarray, model: np.ndarray, label: str) -> Figure:
+    """A measured channel against the run at the same times (``jettison compare``), and their difference."""
+    fig, (a, d) = _fig(1, 2)
+    a.plot(t, measured, ".", color=GREY, ms=3, label="measured")
+    a.plot(t, model, "-", color=BLUE, lw=1.2, label=label)
+    a.set_xlabel("t [s]")
+    a.set_ylabel(f"{channel} [{unit}]" if unit else channel)
+    a.legend(loc="best", fontsize=8)
+    d.plot(t, model - measured, "-", color=RED, lw=1.0)
+    d.axhline(0.0, color=GREY, lw=0.8)
+    d.set_xlabel("t [s]")
+    d.set_ylabel(f"{label} - measured" + (f" [{unit}]" if unit else ""))
+    return fig

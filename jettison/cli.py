@@ -78,6 +78,65 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _comparison_out(sc, measured, comparison, out: Path, label: str) -> list[Path]:
+    """comparison.parquet and one overlay figure per channel in ``out``."""
+    from campaign import figures, parquet
+    from campaign.columns import scenario_meta
+
+    units = {"channel": "", "n": "", "rms_error": "", "max_abs_error": "", "nrmse": ""}
+    written = [parquet.write(out / "comparison.parquet",
+                             parquet.table(comparison.rows, units, scenario_meta(sc, f"compare-{sc.name}")))]
+    for name, values in measured.channels.items():
+        fig = figures.overlay(name, "", measured.t, values, comparison.model[name], label)
+        path = out / f"comparison_{name}.png"
+        fig.savefig(path)
+        written.append(path)
+    for i, name in enumerate(comparison.rows["channel"]):
+        print(f"  {name:<36} n {comparison.rows['n'][i]:<5} rms {comparison.rows['rms_error'][i]:.6g}"
+              f"  max {comparison.rows['max_abs_error'][i]:.6g}  nrmse {comparison.rows['nrmse'][i]:.4g}")
+    return written
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from campaign.correlation import compare, read_measured
+
+    sc = load(args.scenario)
+    measured = read_measured(args.measured)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"nominal run of {sc.name!r} against {len(measured.channels)} measured channels, {len(measured.t)} times")
+    for path in _comparison_out(sc, measured, compare(sc, measured), out, "nominal"):
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from campaign import parquet
+    from campaign.columns import scenario_meta
+    from campaign.correlation import calibrate, compare, read_measured
+    from scenario.yamldoc import dump
+
+    sc = load(args.scenario)
+    measured = read_measured(args.measured)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cal = calibrate(sc, measured, args.param)
+    units = {"parameter": "", "nominal": "", "fitted": "", "std_error": "", "unit": ""}
+    meta = scenario_meta(sc, f"calibrate-{sc.name}")
+    paths = [parquet.write(out / "calibration.parquet", parquet.table(cal.rows, units, meta))]
+    scenario_path = out / f"{Path(args.scenario).stem}_calibrated.yaml"
+    scenario_path.write_text(dump(cal.document))
+    paths.append(scenario_path)
+    print(f"calibration of {sc.name!r}: {len(args.param)} parameters to {len(measured.channels)} channels")
+    for i, name in enumerate(cal.rows["parameter"]):
+        print(f"  {name:<44} {cal.rows['nominal'][i]:.8g} -> {cal.rows['fitted'][i]:.8g}"
+              f" +- {cal.rows['std_error'][i]:.3g} {cal.rows['unit'][i]}".rstrip())
+    paths += _comparison_out(cal.scenario, measured, compare(cal.scenario, measured), out, "calibrated")
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from campaign.folder import TABLES
     from campaign.report import build
@@ -215,7 +274,7 @@ def cmd_examples(args: argparse.Namespace) -> int:
     from jettison import examples
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for name in examples.names():
+    for name in examples.files():
         (out / name).write_text(examples.path(name).read_text())
         print(out / name)
     return 0
@@ -240,6 +299,17 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True)
     s.add_argument("--plot", action="store_true", help="also draw the nominal time histories (PNG)")
     s.set_defaults(fn=cmd_simulate)
+    cp = sub.add_parser("compare", help="the nominal run against measured channels (CSV or Parquet)")
+    cp.add_argument("scenario")
+    cp.add_argument("measured")
+    cp.add_argument("--out", required=True)
+    cp.set_defaults(fn=cmd_compare)
+    ca = sub.add_parser("calibrate", help="least-squares fit of scenario scalars to measured channels")
+    ca.add_argument("scenario")
+    ca.add_argument("measured")
+    ca.add_argument("--param", action="append", default=[], help="a numeric scalar's path (SPEC 7); repeat it")
+    ca.add_argument("--out", required=True)
+    ca.set_defaults(fn=cmd_calibrate)
     rp = sub.add_parser("report", help="draw a finished campaign's figures and a self-contained report.html")
     rp.add_argument("dir")
     rp.set_defaults(fn=cmd_report)

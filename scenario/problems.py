@@ -17,6 +17,14 @@ class Problem:
 class ScenarioError(ValueError):
     """An invalid scenario; ``problems`` lists every offending field."""
 
+    what = "scenario"
+
     def __init__(self, problems: list[Problem]):
         self.problems = problems
-        super().__init__("invalid scenario:\n" + "\n".join(f"  {p}" for p in problems))
+        super().__init__(f"invalid {self.what}:\n" + "\n".join(f"  {p}" for p in problems))
+
+
+class InputError(ScenarioError):
+    """Invalid input beside a scenario (a measured file, a parameter to fit), by field."""
+
+    what = "input"

@@ -66,3 +66,8 @@ def _expanded(root: yaml.Node, max_bytes: int) -> int:
         return total
 
     return size(root, 1)
+
+
+def dump(doc: object) -> str:
+    """A scenario document as YAML, keys in their order (``jettison calibrate``'s output)."""
+    return yaml.safe_dump(doc, sort_keys=False)

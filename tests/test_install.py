@@ -146,6 +146,7 @@ def test_wheel_holds_every_package_and_the_examples_and_nothing_generic(installe
         assert f"{package.replace('.', '/')}/__init__.py" in names, f"wheel lacks {package}"
     examples = sorted(p.name for p in (ROOT / "jettison" / "examples").glob("*.yaml"))
     assert examples and all(f"jettison/examples/{e}" in names for e in examples)
+    assert "jettison/examples/ground_test_measured.csv" in names      # `jettison calibrate` in the README
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert tops == set(TOP), f"top-level names in the wheel: {sorted(tops)}"
 
@@ -161,6 +162,13 @@ def test_examples_and_a_campaign_from_an_unrelated_folder(installed):
     assert "P(recontact" in done.stdout
     samples = pq.read_table(installed.home / "campaign" / "samples.parquet")
     assert samples.num_rows == 60 and samples.column("sample").to_pylist() == list(range(60))
+    # the README's calibration command, on the written examples
+    done = installed.run("jettison", "calibrate", "ex/ground_test.yaml", "ex/ground_test_measured.csv",
+                         "--param", "bodies.vehicle.mass", "--param", "forces.pusher.force_vs_extension.force[0]",
+                         "--out", "calibration")
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    fitted = pq.read_table(installed.home / "calibration" / "calibration.parquet").column("fitted").to_pylist()
+    assert abs(fitted[0] - 1230.0) < 3.0 and abs(fitted[1] - 7.6e4) < 300.0     # the values the file was made with
     assert installed.files() == before                 # nothing written into the install
     caches = list((installed.home / ".cache" / "jettison").glob("kernel-*/**/*.nbi"))
     assert caches, "the kernel was not cached in the user's cache folder"

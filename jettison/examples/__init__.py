@@ -1,4 +1,4 @@
-"""Bundled example scenarios (YAML files beside this module)."""
+"""Bundled example scenarios (YAML files beside this module) and the measured file of one."""
 
 from __future__ import annotations
 
@@ -8,6 +8,11 @@ from pathlib import Path
 
 def names() -> list[str]:
     return sorted(p.name for p in resources.files(__name__).iterdir() if p.name.endswith(".yaml"))
+
+
+def files() -> list[str]:
+    """Every bundled file: the scenarios and ground_test's measured histories (CSV)."""
+    return sorted(p.name for p in resources.files(__name__).iterdir() if p.name.endswith((".yaml", ".csv")))
 
 
 def path(name: str) -> Path:

@@ -66,7 +66,8 @@ def test_simulate_writes_tables_with_units(tmp_path, capsys):
 
 def test_examples_command_writes_every_example(tmp_path):
     assert main(["examples", "--out", str(tmp_path)]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == examples.names()
+    assert sorted(p.name for p in tmp_path.iterdir()) == examples.files()
+    assert "ground_test_measured.csv" in examples.files()
     assert {"stage_skirt.yaml", "payload_kickoff.yaml", "composite_orbit.yaml", "lea_pusher.yaml"} <= set(examples.names())
 
 
