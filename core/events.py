@@ -95,7 +95,8 @@ def apply(fired: np.ndarray, mode: Mode, lay: Layout) -> tuple[np.ndarray, np.nd
     mode.pusher_contact[:] ^= fired[:, g["pusher_contact"]]
     joints = (fired[:, g["joint_force"]] | fired[:, g["joint_moment"]] | fired[:, g["joint_travel"]]
               | fired[:, g["joint_angle"]] | fired[:, g["joint_tension"]]) & mode.joint_engaged
-    bush = (fired[:, g["bushing_force"]] | fired[:, g["bushing_moment"]]) & mode.bushing_engaged
+    bush = (fired[:, g["bushing_force"]] | fired[:, g["bushing_moment"]] | fired[:, g["bushing_tension"]]) \
+        & mode.bushing_engaged
     mode.joint_engaged[:] &= ~joints
     mode.bushing_engaged[:] &= ~bush
     propellant.apply(fired[:, g["propellant"]], mode)

@@ -318,6 +318,9 @@ def _bushings(items: list, V: Values, P: dict) -> None:
     P["bushing_location"] = _stack(items, lambda f: V.vec(f"forces.{f.name}.location", f.location), (3,), B)
     P["bushing_stiffness"] = _stack(items, lambda f: V.vec(f"forces.{f.name}.stiffness", f.stiffness), (6,), B)
     P["bushing_damping"] = _stack(items, lambda f: V.vec(f"forces.{f.name}.damping", f.damping), (6,), B)
+    P["bushing_preload"] = _stack(items, lambda f: V.vec(f"forces.{f.name}.preload", f.preload), (6,), B)
+    P["bushing_on_tension"] = _stack(items, lambda f: V.flag(f"forces.{f.name}.release.on_tension",
+                                                             f.release is not None and f.release.on_tension), (), B).astype(bool)
     P["bushing_enabled"] = _stack(items, lambda f: V.flag(f"forces.{f.name}.enabled", f.enabled), (), B).astype(bool)
     for k, name in (("at", "release_at"), ("force_limit", "force_limit"), ("moment_limit", "moment_limit")):
         P[f"bushing_{name}"] = _stack(items, lambda f, k=k: _release(V, f"forces.{f.name}", f.release, k), (), B)

@@ -463,6 +463,7 @@ class BushingRelease(Strict):
     at: float | None = None
     force_limit: Positive | None = None
     moment_limit: Positive | None = None
+    on_tension: bool = False     # a preloaded bushing lets go where its force along its preload turns tensile
 
 
 Six = Annotated[list[NonNegative], Field(min_length=6, max_length=6)]
@@ -475,6 +476,8 @@ class Bushing(Strict):
     location: Vec3
     stiffness: Six
     damping: Six = [0.0] * 6
+    # N, N m: the load on B at zero deflection, A's stack axes (a separation impulse device)
+    preload: Annotated[list[float], Field(min_length=6, max_length=6)] = [0.0] * 6
     release: BushingRelease | None = None
     enabled: bool = True
 

@@ -24,6 +24,7 @@ from core.bushings import (
     A_BR,
     E_BU_FORCE,
     E_BU_MOMENT,
+    E_BU_TENSION,
     M_BU_ENGAGED,
     N_BUSHING,
     P_BU_ON,
@@ -282,9 +283,9 @@ def apply(t, fired, p, st, m, release_times):
         hit = fired[cf + j] or fired[cm + j] or fired[ct + j] or fired[ca + j] or fired[st[E_J_TENSION] + j]
         if hit and m[st[M_ENGAGED] + j] != 0.0:
             release(t, j, p, st, m, release_times)
-    bf, bm = st[E_BU_FORCE], st[E_BU_MOMENT]
+    bf, bm, bt = st[E_BU_FORCE], st[E_BU_MOMENT], st[E_BU_TENSION]
     for u in range(st[N_BUSHING]):
-        if (fired[bf + u] or fired[bm + u]) and m[st[M_BU_ENGAGED] + u] != 0.0:
+        if (fired[bf + u] or fired[bm + u] or fired[bt + u]) and m[st[M_BU_ENGAGED] + u] != 0.0:
             release_bushing(t, u, st, m, release_times)
     for n in range(st[N_BODY]):
         if fired[st[E_PROP] + n]:

@@ -250,3 +250,32 @@ def test_travel_limit_needs_a_free_translation(joint):
     with pytest.raises(ScenarioError) as err:
         validate(doc)
     assert "joints[0].release.travel_limit" in [p.path for p in err.value.problems], err.value
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_preloaded_bushing_gives_the_bodies_its_stored_energy(engine):
+    """A separation impulse device: a bushing preloaded by P along x, held by a bolt (a weld, which
+    carries P until it is cut at 20 ms), then alone: the relative motion is
+    x = (P/K)(1 - cos(w t)), w = sqrt(K / mu), and the bushing lets go at its free length x = P/K
+    (``on_tension``), a quarter period after the cut, with the relative speed P / sqrt(K mu): the
+    bodies have its stored energy P^2 / (2 K)."""
+    P, K, ma, mb, cut = 2.0e3, 2.0e5, 1000.0, 400.0, 0.02
+    doc = two_bodies([{"name": "bolt", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld",
+                       "release": {"at": cut}}],
+                     [{"name": "device", "type": "bushing", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0],
+                       "stiffness": [K, 1e7, 1e7, 1e6, 1e6, 1e6], "preload": [P, 0.0, 0.0, 0.0, 0.0, 0.0],
+                       "release": {"on_tension": True}}], t_end=0.2, dt=1e-4, history_every=10)
+    doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
+    doc["stack"] = {"position": [0.0, 0.0, 0.0], "velocity": [0.0, 0.0, 0.0],
+                    "attitude": {"quaternion": [1.0, 0.0, 0.0, 0.0]}, "angular_velocity": [0.0, 0.0, 0.0]}
+    res, _, _ = run(doc, engine=engine)
+    mu = ma * mb / (ma + mb)
+    omega = np.sqrt(K / mu)
+    t, _, force, _ = history_states(res)
+    assert force[0, 0] == pytest.approx(P, rel=1e-9)                 # the bolt holds the preload
+    assert res.joint_release_time[0, 1] == pytest.approx(cut + np.pi / (2 * omega), abs=1e-9)
+    v_rel = res.y_end[0, 1, 3] - res.y_end[0, 0, 3]
+    assert v_rel == pytest.approx(P / np.sqrt(K * mu), rel=1e-8)
+    ke = 0.5 * (ma * res.y_end[0, 0, 3] ** 2 + mb * res.y_end[0, 1, 3] ** 2)
+    assert ke == pytest.approx(P ** 2 / (2 * K), rel=1e-8)
+    assert abs(res.energy_error_rel[0]) < 1e-8
