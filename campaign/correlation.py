@@ -12,9 +12,8 @@ channels of different units add up.
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import pyarrow as pa
@@ -25,7 +24,7 @@ from scipy.optimize import least_squares
 from campaign.columns import HISTORY_BODY_COLUMNS, history_columns
 from core.simulate import FAILED, simulate
 from scenario.compile import compile_scenario
-from scenario.paths import scalars, unit_of
+from scenario.paths import scalars, set_path, unit_of
 from scenario.problems import InputError, Problem
 from scenario.schema import Scenario
 from scenario.validation import validate
@@ -232,30 +231,6 @@ def calibrate(sc: Scenario, measured: Measured, params: list[str]) -> Calibratio
     rows = {"parameter": names, "nominal": x0.tolist(), "fitted": sol.x.tolist(), "std_error": std.tolist(),
             "unit": [unit_of(p) for p in names]}
     return Calibration(rows, fitted, doc, float(sol.cost))
-
-
-_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-
-
-def set_path(doc: Any, path: str, value: float) -> None:
-    """Set the scalar at a SPEC 7 path (list items by name, entries by index) of a document."""
-    node = doc
-    tokens = _TOKEN.findall(path)
-    for k, (name, index) in enumerate(tokens):
-        last = k == len(tokens) - 1
-        if index:
-            if last:
-                node[int(index)] = value
-                return
-            node = node[int(index)]
-        elif isinstance(node, list):
-            node = next(x for x in node if isinstance(x, dict) and x.get("name") == name)
-        elif last:
-            node[name] = value
-            return
-        else:
-            node = node[name]
-    raise KeyError(path)
 
 
 def synthetic(sc: Scenario, overrides: dict[str, float], channels: list[str], every: int = 1,

@@ -18,6 +18,8 @@ import numpy as np
 from scenario.problems import Problem
 from scenario.schema import Bernoulli, Scenario
 
+# the tokens of a path: field names, and list indices as [i]
+TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 _TABLE_ENTRY = re.compile(r"\.aero\.(free|interaction)\.(axes|coefficients)\.")
 _STRUCTURAL = {"count", "fixed"}   # ring point counts fix array shapes; a fixed body is the ground
 _FIXED = {"name", "description", "simulation", "sampling", "criteria", "dispersions", "correlations"}
@@ -143,3 +145,25 @@ _UNITS = {"mass": "kg", "cg": "m", "inertia": "kg m^2", "position": "m", "veloci
           "yaw_deg": "deg", "mu": "m^3/s^2", "density": "kg/m^3", "speed_of_sound": "m/s",
           "area": "m^2", "length": "m", "a": "m", "b": "m", "center": "m", "origin_altitude": "m",
           "moment_point": "m"}
+
+
+def set_path(doc: Any, path: str, value: float) -> None:
+    """Set the scalar at a path of ``scalars`` (list items by name, entries by index) in a
+    scenario document (``jettison calibrate``'s calibrated scenario)."""
+    node = doc
+    tokens = TOKEN.findall(path)
+    for k, (name, index) in enumerate(tokens):
+        last = k == len(tokens) - 1
+        if index:
+            if last:
+                node[int(index)] = value
+                return
+            node = node[int(index)]
+        elif isinstance(node, list):
+            node = next(x for x in node if isinstance(x, dict) and x.get("name") == name)
+        elif last:
+            node[name] = value
+            return
+        else:
+            node = node[name]
+    raise KeyError(path)

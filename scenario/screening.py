@@ -13,7 +13,6 @@ vectorised over the samples:
 
 from __future__ import annotations
 
-import re
 import types
 import typing
 from typing import Any
@@ -24,9 +23,8 @@ from pydantic import BaseModel
 
 from core.propellant import dry_part
 from scenario.compile import Values, curve_arrays, inertia_entries
+from scenario.paths import TOKEN
 from scenario.schema import Curve, Scenario
-
-_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
 
 def resolve(sc: Scenario, path: str) -> tuple[list[Any], Any]:
@@ -34,7 +32,7 @@ def resolve(sc: Scenario, path: str) -> tuple[list[Any], Any]:
     chain: list[Any] = [sc]
     node: Any = sc
     annotation: Any = None
-    for name, index in _TOKEN.findall(path):
+    for name, index in TOKEN.findall(path):
         if index:
             node = node[int(index)]
             annotation = _item(annotation)
@@ -141,7 +139,7 @@ def _is_inertia(chain: list[Any], depth: int) -> bool:
 
 def _prefix(path: str, depth: int) -> str:
     """The path of ``chain[depth]``: as many tokens of ``path`` as it took to reach it."""
-    tokens = [m.group(0) for m in _TOKEN.finditer(path)][:depth]
+    tokens = [m.group(0) for m in TOKEN.finditer(path)][:depth]
     return "".join(t if t.startswith("[") else f".{t}" for t in tokens).lstrip(".")
 
 
