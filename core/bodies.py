@@ -118,20 +118,25 @@ def recentre(y: np.ndarray, origin: np.ndarray, mass: np.ndarray) -> None:
 
 def initial_state(
     cg: np.ndarray, position: np.ndarray, velocity: np.ndarray, q_stack: np.ndarray,
-    w_stack: np.ndarray,
+    w_stack: np.ndarray, pose: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """State ``(B, N, 13)`` of a stack moving rigidly at t = 0.
 
     ``cg (B, N, 3)`` stack coordinates; ``position``, ``velocity`` (B, 3) inertial, of the stack
-    origin; ``q_stack (B, 4)``; ``w_stack (B, 3)`` stack-frame rates.
+    origin; ``q_stack (B, 4)``; ``w_stack (B, 3)`` stack-frame rates. ``pose``, the bodies' maps
+    of nominal stack coordinates (``core.misalignment.poses``: quaternions ``(B, N, 4)``,
+    translations ``(B, N, 3)``), places misaligned bodies; by default every body is where its
+    coordinates say.
     """
     B, N, _ = cg.shape
     R = quat.to_matrix(q_stack)                              # (B, 3, 3)
-    arm_W = np.einsum("bij,bnj->bni", R, cg)
+    q_b, t_b = pose if pose is not None else (np.tile([1.0, 0.0, 0.0, 0.0], (B, N, 1)), np.zeros((B, N, 3)))
+    arm_W = np.einsum("bij,bnj->bni", R, quat.rotate(q_b, cg) + t_b)
     w_W = np.einsum("bij,bj->bi", R, w_stack)
     y = np.empty((B, N, STATE_SIZE))
     y[..., POS] = position[:, None, :] + arm_W
     y[..., VEL] = velocity[:, None, :] + cross(w_W[:, None, :], arm_W)
-    y[..., QUAT] = q_stack[:, None, :]
-    y[..., RATE] = w_stack[:, None, :]
+    y[..., QUAT] = quat.multiply(q_stack[:, None, :], q_b)
+    # the same inertial rate in each body's axes
+    y[..., RATE] = quat.rotate(quat.conjugate(q_b), np.broadcast_to(w_stack[:, None, :], (B, N, 3)))
     return y

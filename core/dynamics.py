@@ -177,11 +177,12 @@ def _constraints(kin: Kinematics, model: Model, params: dict, mode: Mode, du: np
 
 
 def point_separation(y: np.ndarray, body_a: np.ndarray, body_b: np.ndarray, loc: np.ndarray,
-                     cg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance between the copies fixed in A and in B of points ``loc (B, E, 3)`` and its
-    rate, ``(B, E)`` each (joint and bushing separation)."""
+                     cg: np.ndarray, loc_b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Distance between the copies fixed in A and in B of points ``loc (B, E, 3)`` (B's at
+    ``loc_b`` when it has its own, ``core.misalignment``) and its rate, ``(B, E)`` each (joint and
+    bushing separation)."""
     kin = kinematics(y)
-    pa, pb = points(kin, body_a, loc, cg), points(kin, body_b, loc, cg)
+    pa, pb = points(kin, body_a, loc, cg), points(kin, body_b, loc if loc_b is None else loc_b, cg)
     gap = pb.p_W - pa.p_W
     sep = np.linalg.norm(gap, axis=-1)
     rate = np.sum(gap * (pb.v_W - pa.v_W), axis=-1) / np.where(sep > 0.0, sep, 1.0)

@@ -2,8 +2,9 @@
 
 Every joint has six candidate rows, three translational and three rotational, of which its type
 blocks some (static mask) while it is engaged (per-sample mask). For a joint between bodies A
-and B with joint frame axes ``e_k`` fixed in A (and the same axes fixed in B), and the joint
-point fixed in A (``P_A``) and in B (``P_B``), ``d = P_B - P_A``:
+and B with joint frame axes ``e_k`` fixed in A (and B's copy of them fixed in B), and the joint
+point fixed in A (``P_A``) and B's copy fixed in B (``P_B``), ``d = P_B - P_A`` (the copies
+coincide at t = 0; they differ in B's coordinates for a misaligned joint, ``core.misalignment``):
 
 - translational row k:  g = e_k . d
   Its Jacobian puts the constraint force on B at P_B and its reaction on A at P_B too, so the
@@ -52,10 +53,11 @@ def rows(kin: Kinematics, model: Model, params: dict) -> Rows:
     frame = params["joint_frame"]                      # (B, L, 3, 3), columns = axes
     cg = params["body_cg"]
     pa = points(kin, a, loc, cg)
-    pb = points(kin, b, loc, cg)
+    # B's copies of the point and the axes (core.misalignment: A's unless misaligned)
+    pb = points(kin, b, params["joint_location_b"], cg)
     # Row k of E_A is joint axis k fixed in A, in the inertial frame: (B, L, 3, 3).
     E_A = np.einsum("blij,bljk->blki", kin.R_WB[:, a], frame)
-    E_B = np.einsum("blij,bljk->blki", kin.R_WB[:, b], frame)
+    E_B = np.einsum("blij,bljk->blki", kin.R_WB[:, b], params["joint_frame_b"])
     wA = kin.w_W[:, a][:, :, None, :]                  # (B, L, 1, 3)
     wB = kin.w_W[:, b][:, :, None, :]
     d = (pb.p_W - pa.p_W)[:, :, None, :]

@@ -95,6 +95,8 @@ class Model:
     propellant_body: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     # (N,) bool: the body is the ground (SPEC 12), held still by both engines
     body_fixed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    # (L, N) bool: the bodies each misaligned joint moves at t = 0 (core.misalignment)
+    joint_moves: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), bool))
 
     @property
     def n_body(self) -> int:

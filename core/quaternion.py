@@ -105,3 +105,12 @@ def rotation_vector(q: Array) -> Array:
     # ang / s -> 2 as s -> 0; the series keeps small rotations exact to rounding.
     scale = np.where(s > 1e-8, ang / np.where(s > 1e-8, s, 1.0), 2.0 + s * s / 3.0)
     return vec * scale[..., None]
+
+
+def from_rotation_vector(v: Array) -> Array:
+    """The rotation of axis ``v / |v|`` by ``|v|`` radians, ``(..., 3) -> (..., 4)``; the inverse
+    of :func:`rotation_vector`."""
+    ang = np.linalg.norm(v, axis=-1)
+    # sin(a/2)/a -> 1/2 as a -> 0: the series keeps small rotations exact to rounding
+    s = np.where(ang > 1e-8, np.sin(0.5 * ang) / np.where(ang > 1e-8, ang, 1.0), 0.5 - ang * ang / 48.0)
+    return np.concatenate((np.cos(0.5 * ang)[..., None], v * s[..., None]), axis=-1)

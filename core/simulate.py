@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core import clearance, events, fused, integrator, propellant, thrusters
+from core import clearance, events, fused, integrator, misalignment, propellant, thrusters
 from core import quaternion as quat
 from core.bodies import QUAT, inertial, initial_state, kinematics, recentre
 from core.dynamics import Aux, Mode, point_separation, rhs
@@ -91,7 +91,10 @@ class _Run:
         self.t = np.zeros(B)
         # the engines' frame moves with the stack's initial velocity (core.bodies.inertial)
         self.y = initial_state(params["body_cg"], np.zeros((B, 3)), np.zeros((B, 3)),
-                               params["stack_quaternion"], params["stack_rate"])
+                               params["stack_quaternion"], params["stack_rate"],
+                               misalignment.poses(model, params) if model.joint_moves.any() else None)
+        # relative attitudes are reported from their t = 0 values (a misaligned joint's is not 1)
+        self.q0 = self.y[..., QUAT].copy()
         L, U = model.n_joint, len(model.bushing_names)
         law0 = params["spring_preload"]
         self.mode = Mode(
@@ -514,8 +517,10 @@ def _result(run: _Run) -> Result:
     a = np.concatenate((model.joint_body_a, model.bushing_body_a)).astype(int)
     b = np.concatenate((model.joint_body_b, model.bushing_body_b)).astype(int)
     loc = np.concatenate((params["joint_location"], params["bushing_location"]), axis=1)
-    sep, rate = point_separation(run.y, a, b, loc, params["body_cg"])
-    rel = quat.angle(quat.multiply(quat.conjugate(q[:, a]), q[:, b]))
+    loc_b = np.concatenate((params["joint_location_b"], params["bushing_location"]), axis=1)
+    sep, rate = point_separation(run.y, a, b, loc, params["body_cg"], loc_b)
+    rel0 = quat.multiply(quat.conjugate(run.q0[:, a]), run.q0[:, b])
+    rel = quat.angle(quat.multiply(quat.conjugate(rel0), quat.multiply(quat.conjugate(q[:, a]), q[:, b])))
     warnings = [["redundant constraints: joint loads are the minimum-norm split"] if r else []
                 for r in run.redundant]
     failed = run.status == FAILED

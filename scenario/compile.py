@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from core import clearance as clr
+from core import misalignment
 from core import quaternion as quat
 from core.model import AXES, JOINT_FREEDOMS, ClearanceModel, Model, Params, rotation_rows
 from core.propellant import G0
@@ -21,6 +22,7 @@ from scenario.schema import (
     Bushing,
     Capsule,
     Euler321,
+    Misalignment,
     Pusher,
     Ring,
     Scenario,
@@ -175,7 +177,11 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
         aero=aero,
         propellant_body=np.array([b.propellant is not None for b in sc.bodies], bool),
         body_fixed=np.array([b.fixed for b in sc.bodies], bool),
+        joint_moves=misalignment.moved(len(sc.bodies), pair_index(sc.joints, 0), pair_index(sc.joints, 1),
+                                       np.array([b.fixed for b in sc.bodies], bool),
+                                       np.array([j.misalignment is not None for j in sc.joints], bool)),
     )
+    P["joint_location_b"], P["joint_frame_b"] = misalignment.copies(model, Params(P))
     return model, Params(P)
 
 
@@ -225,7 +231,7 @@ def _joints(sc: Scenario, V: Values, P: dict, body_index: dict) -> dict:
     trans = np.zeros((L, 3), bool)
     rot_rows = np.zeros((L, 3, 2), int)
     rot_used = np.zeros((L, 3), bool)
-    loc, frame = [], []
+    loc, frame, offset, rotation = [], [], [], []
     rel: dict[str, list] = {k: [] for k in ("at", "force_limit", "moment_limit", "travel_limit", "angle_limit_deg")}
     tension: list[np.ndarray] = []
     for j, jt in enumerate(sc.joints):
@@ -243,6 +249,9 @@ def _joints(sc: Scenario, V: Values, P: dict, body_index: dict) -> dict:
         axis = V.vec(f"{base}.axis", jt.axis) if jt.axis is not None else None
         axis2 = V.vec(f"{base}.axis2", jt.axis2) if jt.axis2 is not None else None
         frame.append(joint_frame(axis, axis2, V.B))
+        mis = jt.misalignment or Misalignment()
+        offset.append(V.vec(f"{base}.misalignment.offset", mis.offset))
+        rotation.append(np.radians(V.vec(f"{base}.misalignment.rotation_deg", mis.rotation_deg)))
         for k in rel:
             rel[k].append(_release(V, base, jt.release, k, np.pi / 180.0 if k.endswith("_deg") else 1.0))
         tension.append(V.flag(f"{base}.release.on_tension", jt.release is not None and jt.release.on_tension))
@@ -250,6 +259,8 @@ def _joints(sc: Scenario, V: Values, P: dict, body_index: dict) -> dict:
     P["joint_on_tension"] = np.stack(tension, axis=1) if L else np.zeros((B, 0), bool)
     P["joint_location"] = np.stack(loc, axis=1) if L else np.zeros((B, 0, 3))
     P["joint_frame"] = np.stack(frame, axis=1) if L else np.zeros((B, 0, 3, 3))
+    P["joint_misalignment_offset"] = np.stack(offset, axis=1) if L else np.zeros((B, 0, 3))
+    P["joint_misalignment_rotation"] = np.stack(rotation, axis=1) if L else np.zeros((B, 0, 3))
     for k, name in (("at", "release_at"), ("force_limit", "force_limit"), ("moment_limit", "moment_limit"),
                     ("travel_limit", "travel_limit"), ("angle_limit_deg", "angle_limit")):
         P[f"joint_{name}"] = np.stack(rel[k], axis=1) if L else np.zeros((B, 0))

@@ -346,6 +346,13 @@ class Free(Strict):
     rotation: list[Literal["x", "y", "z"]] = []
 
 
+class Misalignment(Strict):
+    """B's copy of the joint relative to A's at t = 0, in the joint frame (core.misalignment)."""
+
+    offset: Vec3 = [0.0, 0.0, 0.0]          # m
+    rotation_deg: Vec3 = [0.0, 0.0, 0.0]    # deg, a rotation vector
+
+
 class Joint(Strict):
     name: Name
     bodies: Annotated[list[Name], Field(min_length=2, max_length=2)]
@@ -355,7 +362,7 @@ class Joint(Strict):
     axis2: Axis | None = None
     free: Free | None = None
     release: Release | None = None
-
+    misalignment: Misalignment | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Joint:

@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 from pydantic import ValidationError
 
+from core import misalignment
 from core.propellant import dry_part
 from scenario import yamldoc
 from scenario.limits import Limits, size_problems
@@ -92,6 +93,9 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
             body_ref(name, f"joints[{i}].bodies[{k}]")
         if all(name in bodies and bodies[name].fixed for name in j.bodies):
             out.append(Problem(f"joints[{i}].bodies", "joins two fixed bodies: one of them must move"))
+        if j.misalignment is not None and j.bodies[1] in bodies and bodies[j.bodies[1]].fixed:
+            out.append(Problem(f"joints[{i}].misalignment", "moves body B, which is fixed: make the ground body A"))
+    out.extend(_misalignment_problems(sc))
     if any(b.fixed for b in sc.bodies):
         for key in ("velocity", "angular_velocity"):
             if any(getattr(sc.stack, key)):
@@ -166,6 +170,22 @@ def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
                                                       f" {sc.sensitivity.samples * (len(sc.dispersions) + 2)}"
                                                       f" simulations is over the limit of {max_samples}"))
     return out
+
+
+def _misalignment_problems(sc: Scenario) -> list[Problem]:
+    """Two misalignments that move overlapping sets of bodies, neither holding the other (joints
+    oriented toward each other), have no order to compose them in (``core.misalignment``)."""
+    index = {b.name: n for n, b in enumerate(sc.bodies)}
+    if not any(j.misalignment for j in sc.joints) or any(n not in index for j in sc.joints for n in j.bodies):
+        return []
+    moves = misalignment.moved(
+        len(sc.bodies), np.array([index[j.bodies[0]] for j in sc.joints], int),
+        np.array([index[j.bodies[1]] for j in sc.joints], int), np.array([b.fixed for b in sc.bodies], bool),
+        np.array([j.misalignment is not None for j in sc.joints], bool))
+    return [Problem(f"joints[{k}].misalignment",
+                    f"moves bodies that the misalignment of joint {sc.joints[i].name!r} moves too, and neither set"
+                    " holds the other: list the joints' bodies from the same side (A toward the rest of the stack)")
+            for i, k in misalignment.unnested(moves)]
 
 
 def _mass_problems(b: Any, where: str) -> list[Problem]:

@@ -131,13 +131,16 @@ def sphere_gap(beta: float, samples: int = 1000, seed: int = 1, method: str = "s
 
 
 def mixed(spring: dict | None, pusher: str | None, bushing: bool, thruster: str | None, aero: bool,
-          gravity: bool, dt: float, history_every: int, release: float) -> dict:
-    """The LEA example's two bodies with a chosen set of elements (its weld, aero tables, pusher)."""
+          gravity: bool, dt: float, history_every: int, release: float, misalignment: dict | None = None) -> dict:
+    """The LEA example's two bodies with a chosen set of elements (its weld, aero tables, pusher),
+    the weld misaligned by ``misalignment`` when given."""
     doc = load_document(examples.path("lea_hypersonic.yaml"))
     for key in ("dispersions", "correlations", "sampling"):
         doc.pop(key, None)
     doc["simulation"] = {"t_end": 0.1, "dt": dt, "history_every": history_every}
     doc["joints"][0]["release"] = {"at": release}
+    if misalignment is not None:
+        doc["joints"][0]["misalignment"] = misalignment
     if not aero:
         doc["environment"]["atmosphere"] = {"model": "none"}
     if not gravity:

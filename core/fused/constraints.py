@@ -30,6 +30,10 @@ P_J_LOC = header.param("joints", "joint_location", ("L", 3), "m")
 # the frames transposed: row k of each 3x3 block is joint axis k (stack axes)
 P_J_FRAME = header.param("joints", "joint_frame", ("L", 3, 3), "-",
                          get=lambda model, params, d: np.swapaxes(params["joint_frame"], -1, -2))
+# B's copies (core.misalignment: A's unless the joint is misaligned), stored as A's
+P_J_LOC_B = header.param("joints", "joint_location_b", ("L", 3), "m")
+P_J_FRAME_B = header.param("joints", "joint_frame_b", ("L", 3, 3), "-",
+                           get=lambda model, params, d: np.swapaxes(params["joint_frame_b"], -1, -2))
 P_J_RELEASE = header.param("joints", "joint_release_at", ("L",), "s")
 P_J_FLIM = header.param("joints", "joint_force_limit", ("L",), "N")
 P_J_MLIM = header.param("joints", "joint_moment_limit", ("L",), "N m")
@@ -105,11 +109,10 @@ def assemble(y, p, st, w, mode, aux):
         a, b = st[st[S_J_A] + j], st[st[S_J_B] + j]
         loc = at(p, st[P_J_LOC] + 3 * j)
         pa, va, arm_a = point(y, p, st, w, a, loc)
-        pb, vb, arm_b = point(y, p, st, w, b, loc)
+        pb, vb, arm_b = point(y, p, st, w, b, at(p, st[P_J_LOC_B] + 3 * j))
         for k in range(3):
-            axis = at(p, st[P_J_FRAME] + 9 * j + 3 * k)
-            store(w, st[W_EA] + 3 * k, mul(w, st[W_R] + 9 * a, axis))
-            store(w, st[W_EB] + 3 * k, mul(w, st[W_R] + 9 * b, axis))
+            store(w, st[W_EA] + 3 * k, mul(w, st[W_R] + 9 * a, at(p, st[P_J_FRAME] + 9 * j + 3 * k)))
+            store(w, st[W_EB] + 3 * k, mul(w, st[W_R] + 9 * b, at(p, st[P_J_FRAME_B] + 9 * j + 3 * k)))
         wA, wB = at(w, st[W_WW] + 3 * a), at(w, st[W_WW] + 3 * b)
         d, delta = sub(pb, pa), sub(vb, va)
         rhoA_d = add(arm_a, d)

@@ -96,11 +96,15 @@ LOADS = [thruster("tx", [1.2, 0.6, 0.4], [1, 0, 0], 300.0), thruster("ty", [1.5,
          thruster("tz", [1.1, 0.7, -0.05], [0, 0, 1], 200.0)]
 
 
+@pytest.mark.parametrize("misaligned", [False, True])
 @pytest.mark.parametrize("jtype", sorted(FREEDOM_CASES) + ["universal"])
-def test_every_joint_type(jtype):
+def test_every_joint_type(jtype, misaligned):
+    """Every joint type, aligned and with B's copy offset and turned (core.misalignment)."""
     extra = ({"axis": [1, 0, 0], "axis2": [0, 1, 0]} if jtype == "universal" else FREEDOM_CASES[jtype][0])
     joint = {"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": jtype, **extra,
              "release": {"at": 0.07}}
+    if misaligned:
+        joint["misalignment"] = {"offset": [0.002, -0.01, 0.005], "rotation_deg": [2.0, -1.0, 3.0]}
     assert_same(*both(*two([joint], LOADS, t_end=0.2)))
 
 

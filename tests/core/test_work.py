@@ -91,6 +91,12 @@ spring_st = st.fixed_dictionaries({
     "direction": st.tuples(st.just(1.0), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1)).map(list),
 })
 springs_st = st.lists(spring_st, min_size=1, max_size=4)
+small = st.floats(-1.0, 1.0)
+# B's copy of the weld up to 1 cm and 2 degrees off A's (core.misalignment)
+misalignment_st = st.fixed_dictionaries({
+    "offset": st.tuples(small, small, small).map(lambda v: [0.01 * x for x in v]),
+    "rotation_deg": st.tuples(small, small, small).map(lambda v: [2.0 * x for x in v]),
+})
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -113,18 +119,29 @@ def test_kickoff_energy_is_the_springs_work(springs, release, dt, history_every,
 @given(spring=st.none() | spring_st, pusher=st.sampled_from([None, "extension", "time"]),
        bushing=st.booleans(), thruster=st.sampled_from([None, "at", "after"]), aero=st.booleans(),
        gravity=st.booleans(), dt=st.sampled_from([2.5e-4, 5e-4, 1e-3]), history_every=st.sampled_from([1, 3, 10, 20]),
-       release=st.sampled_from([0.0, 0.02, 0.05]))
+       release=st.sampled_from([0.0, 0.02, 0.05]), misalignment=st.none() | misalignment_st)
 def test_every_load_is_in_the_work_balance(spring, pusher, bushing, thruster, aero, gravity, dt, history_every,
-                                           release):
+                                           release, misalignment):
     """Springs, pushers (by extension, by time), bushings, thrusters (fixed start, after a release),
-    aero with interaction tables, gravity and the weld's constraint loads: the kinetic-energy
-    change equals the integral of the loads' power on both engines, and the engines agree."""
-    doc = mixed(spring, pusher, bushing, thruster, aero, gravity, dt, history_every, release)
+    aero with interaction tables, gravity and the weld's constraint loads, the weld aligned or
+    misaligned: the kinetic-energy change equals the integral of the loads' power on both engines,
+    and the engines agree."""
+    doc = mixed(spring, pusher, bushing, thruster, aero, gravity, dt, history_every, release, misalignment)
     model, params = compile_scenario(validate(doc), None, 1)
     out = {engine: simulate(model, params, engine=engine) for engine in ENGINES}
     for engine, res in out.items():
         assert res.status[0] == 0, res.error[0]
-        assert abs(res.energy_error_rel[0]) < 1e-6, (engine, res.energy_error[0], doc)
+        err = abs(res.energy_error_rel[0])
+        if err >= 1e-6 and bushing and misalignment is not None:
+            # a bushing across a misaligned weld starts deflected (2 degrees are 7 kN m on its
+            # 2e5 N m/rad) and rings once the weld lets go: RK4's truncation, 16 times smaller at
+            # half the step (measured 2.2e-6, 1.3e-7, 7.9e-9 at 1, 0.5, 0.25 ms); a load missing
+            # from the balance would leave an error that does not shrink with the step
+            half = mixed(spring, pusher, bushing, thruster, aero, gravity, dt / 2, history_every, release, misalignment)
+            finer = simulate(*compile_scenario(validate(half), None, 1), engine=engine)
+            assert abs(finer.energy_error_rel[0]) < err / 10, (engine, err, doc)
+        else:
+            assert err < 1e-6, (engine, res.energy_error[0], doc)
     np.testing.assert_allclose(out["numba"].y_end[..., 3:6], out["numpy"].y_end[..., 3:6], rtol=1e-9, atol=1e-9)
 
 
