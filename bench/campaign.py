@@ -5,15 +5,20 @@
 
 Scenario: examples/stage_skirt.yaml with its dispersions. In one run it measures
 
-1. the core alone: ``simulate`` on one dispersed batch of ``chunk-size`` samples in this process
-   (parameters compiled beforehand), samples per second;
+1. the core: ``simulate`` on one dispersed batch of ``chunk-size`` samples (parameters compiled
+   beforehand), samples per second, in this process alone and in ``workers`` processes at once
+   (the machine's rate per core when every core runs the kernel, as the campaign's workers do:
+   two kernels on two cores share the memory system, ~10 % slower each here);
 2. the whole campaign (sampling, screening, compilation, simulation, chunk files, final tables,
    statistics, histories) on ``workers`` local single-threaded worker processes, for ``small``
-   and ``samples`` samples, samples per second from the first task to the last table;
+   and ``samples`` samples, samples per second from the first task to the last table, the cluster
+   started just before (its workers still importing and loading the kernel, ``workers.cluster.Warm``);
+   and the marginal rate, ``(samples - small) / (T(samples) - T(small))``, without the fixed costs;
 
-and prints the campaign's rate per worker as a fraction of the core's rate (target >= 0.85), with
-the peak resident memory of this process and of each worker for both sizes (flat in N: chunks go
-to disk as they finish and the final tables are streamed).
+and prints the campaign's rate per worker as a fraction of the core's rate with every core busy
+(issue 13's targets: >= 0.75 at 10^4, >= 0.9 at 10^5), with the peak resident memory of this
+process and of each worker for both sizes (flat in N: chunks go to disk as they finish and the
+final tables are streamed).
 
 3. rare events: subset simulation (1000 samples per level, p0 = 0.1) of the closed-form scenario
    of ``tests.helpers.sphere_gap`` at P(recontact) = 1e-5, repeated over ``rare-runs`` seeds: the
@@ -62,15 +67,32 @@ def core_rate(sc, batch: int) -> float:
     return batch / (time.perf_counter() - t)
 
 
+def _core_at(start: float, batch: int) -> float:
+    base = load(examples.path("stage_skirt.yaml"))
+    core_rate(base, 64)
+    time.sleep(max(0.0, start - time.time()))
+    return max(core_rate(base, batch) for _ in range(2))
+
+
+def core_rate_all_cores(batch: int, processes: int) -> float:
+    """Mean of ``processes`` processes' kernel rates, measured at the same time."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    with cf.ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn")) as pool:
+        start = time.time() + 15.0          # all imported and warm by then
+        rates = list(pool.map(_core_at, [start] * processes, [batch] * processes))
+    return float(np.mean(rates))
+
+
 def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float]]:
     out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
     try:
-        client.run(lambda: None)                      # workers up and importing before the clock
+        client.run(lambda: None)                      # workers up (and warming) before the clock
         t = time.perf_counter()
         driver.run(sc, out, Executor(client), chunk_size=chunk_size)
-        rate = sc.sampling.samples / (time.perf_counter() - t)
+        elapsed = time.perf_counter() - t
         mem = list(client.run(lambda: __import__("resource").getrusage(0).ru_maxrss / 1024.0).values())
-        return rate, mem
+        return elapsed, mem
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -115,21 +137,26 @@ def main() -> None:
     base = load(examples.path("stage_skirt.yaml"))
 
     core_rate(base, 64)                               # warm-up: imports, caches
-    core = core_rate(base, args.chunk_size)
-    print(f"core, one process, B={args.chunk_size}: {core:.1f} samples/s")
+    alone = core_rate(base, args.chunk_size)
+    core = core_rate_all_cores(args.chunk_size, args.workers)
+    print(f"core, B={args.chunk_size}: {alone:.1f} samples/s in one process alone, {core:.1f} per process"
+          f" with {args.workers} at once (the baseline below)")
     rows = []
     for n in (args.small, args.samples):
         sc = with_sampling(base, n, None)
         with connect(n_workers=args.workers) as client:
-            rate, mem = campaign_rate(sc, client, args.chunk_size)
-        per_worker = rate / args.workers
-        rows.append((n, rate, per_worker, per_worker / core, peak_mib(), max(mem)))
-        print(f"campaign N={n}: {rate:.1f} samples/s on {args.workers} workers = {per_worker:.1f} per worker"
-              f" = {per_worker / core:.2f} of the core; peak RSS driver {peak_mib():.0f} MiB,"
-              f" worker {max(mem):.0f} MiB")
-    (n1, *_, w1), (n2, *_, w2) = rows
+            elapsed, mem = campaign_rate(sc, client, args.chunk_size)
+        per_worker = n / elapsed / args.workers
+        rows.append((n, elapsed, max(mem)))
+        print(f"campaign N={n}: {elapsed:.2f} s, {n / elapsed:.1f} samples/s on {args.workers} workers ="
+              f" {per_worker:.1f} per worker = {per_worker / core:.2f} of the core ({per_worker / alone:.2f} of it"
+              f" alone); peak RSS driver {peak_mib():.0f} MiB, worker {max(mem):.0f} MiB")
+    (n1, t1, w1), (n2, t2, w2) = rows
+    marginal = (n2 - n1) / (t2 - t1) / args.workers
+    print(f"marginal rate, N={n1} to {n2}: {marginal:.1f} per worker = {marginal / core:.2f} of the core")
     print(f"worker peak memory ratio N={n2} / N={n1}: {w2 / w1:.2f} (flat = 1)")
-    subset_vs_crude(args.rare_runs)
+    if args.rare_runs:
+        subset_vs_crude(args.rare_runs)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ first ``scope`` rows: the chain levels' samples are conditional on small clearan
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,10 @@ from campaign.subset import Estimate
 from scenario.schema import Scenario
 
 PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "levels")
+# the statistics read their columns in groups of at most this many bytes: one read per column
+# cost 0.4 s of a 10^4-sample campaign's 0.65 s of tables (opening the file is most of a read),
+# and all of them at once would be 8 GB at 10^7 samples and 100 metrics
+READ_BYTES = 256 * 2**20
 
 
 def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str]) -> Path:
@@ -70,14 +74,24 @@ def _column(path: Path, name: str) -> np.ndarray:
     return pq.read_table(path, columns=[name]).column(0).to_numpy(zero_copy_only=False).astype(float)
 
 
+def _columns(path: Path, names: Sequence[str], budget: int = READ_BYTES) -> Iterator[tuple[str, np.ndarray]]:
+    """``(name, values)`` of the columns ``names`` in their order, as floats, read a group of
+    about ``budget`` bytes at a time."""
+    rows = max(pq.read_metadata(path).num_rows, 1)
+    group = max(1, budget // (8 * rows))
+    for k in range(0, len(names), group):
+        table = pq.read_table(path, columns=list(names[k:k + group]))
+        for name, col in zip(names[k:k + group], table.columns, strict=True):
+            yield name, col.to_numpy(zero_copy_only=False).astype(float)
+
+
 def summary(samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, str]]:
     ok = _ok(samples, scope)
     failed = int((~_ok(samples)[:scope]).sum())
     units = units_of(samples)
     rows: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
-    for m in metric_names(samples):
-        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": failed,
-                 **describe(_column(samples, m)[ok])}
+    for m, values in _columns(samples, metric_names(samples)):
+        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": failed, **describe(values[ok])}
         for c in SUMMARY_COLUMNS:
             rows[c].append(stats[c])
     out_units = {c: "" for c in SUMMARY_COLUMNS}
@@ -120,11 +134,11 @@ def probabilities(sc: Scenario, samples: Path, scope: int | None = None,
 def sensitivity(inputs: Path, samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, str]]:
     ok = _ok(samples, scope)
     targets = [n for n in pq.read_schema(inputs).names if n != "sample"]
-    x = {t: _column(inputs, t)[ok] for t in targets}
+    x = {t: v[ok] for t, v in _columns(inputs, targets)}
     base = {t: ranks(v) for t, v in x.items()}
     rows: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
-    for m in metric_names(samples):
-        y = _column(samples, m)[ok]
+    for m, values in _columns(samples, metric_names(samples)):
+        y = values[ok]
         keep = np.isfinite(y)
         if keep.sum() < 3:
             rho = np.full(len(targets), np.nan)

@@ -223,6 +223,22 @@ def _simulate(sc: Scenario, drawn: dict[str, np.ndarray], ids: np.ndarray, histo
     return sample_columns(res, model, ids, sc.criteria.min_clearance)
 
 
+# the smallest scenario that runs the kernel: two bodies, a weld released after one step
+_WARM = {"name": "warm-up", "bodies": [
+    {"name": name, "mass": 1.0, "cg": [x, 0.0, 0.0], "inertia": [1.0, 1.0, 1.0, 0.0, 0.0, 0.0]}
+    for name, x in (("a", -1.0), ("b", 1.0))],
+    "joints": [{"name": "j", "bodies": ["a", "b"], "location": [0.0, 0.0, 0.0], "type": "weld", "release": {"at": 0.001}}],
+    "simulation": {"t_end": 0.002, "dt": 0.001}}
+
+
+def warm_up() -> None:
+    """Import what a chunk needs and load the compiled kernel from its cache: a worker's first
+    chunk of ``stage_skirt`` took 2.4 s against 1.0 s for the next ones (imports and cache load)."""
+    from scenario.validation import validate
+    model, params = compile_scenario(validate(_WARM), None, 1)
+    simulate(model, params)
+
+
 def _fail(cols: dict[str, Any], bad: np.ndarray, errors: list) -> None:
     """Mark samples failed in place: status, error, and no metrics."""
     for name, v in cols.items():

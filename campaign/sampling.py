@@ -5,7 +5,8 @@ The inputs of sample ``i`` depend only on the scenario, the seed, the method and
 
 1. a point ``u`` of the unit cube ``(0, 1)^D``, one coordinate per dispersion, in the order the
    scenario lists them:
-   - ``random``: ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,))).random(D)``;
+   - ``random``: ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,))).random(D)``,
+     computed for a block of indices at once (``campaign.streams``, the same bits);
    - ``sobol``: point ``i - 1`` of a scrambled Sobol' sequence (``scipy.stats.qmc.Sobol``,
      scrambling seeded by ``SeedSequence(seed, spawn_key=(SOBOL_KEY,))``), reached by
      ``fast_forward``, so the first ``2^m`` dispersed samples are a balanced set;
@@ -44,6 +45,7 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 from scipy.stats import qmc
 
+from campaign.streams import uniforms
 from scenario.paths import correlation_matrix, scalars
 from scenario.schema import Bernoulli, Choice, Dispersion, Lognormal, Normal, Scenario, Triangular, Uniform
 
@@ -106,7 +108,7 @@ class Design:
             mixed = np.flatnonzero((k >= 1) & (k <= D))
             u[mixed, k[mixed] - 1] = base[mixed, D + k[mixed] - 1]
             return u
-        u = np.stack([_random(self.seed, i, D) for i in samples]) if len(samples) else np.zeros((0, D))
+        u = uniforms(self.seed, samples, D)
         if self.method == "lhs":
             n = self.samples - 1
             strata = (np.stack([permute(samples - 1, n, self.seed, d) for d in range(D)], axis=1) if D
@@ -176,10 +178,6 @@ def offset_of(d: Dispersion, u: np.ndarray) -> np.ndarray:
         pick = np.minimum(np.searchsorted(cum, u, side="right"), len(d.values) - 1)
         return np.asarray(d.values, float)[pick]
     raise TypeError(f"no inverse CDF for {type(d).__name__}")
-
-
-def _random(seed: int, sample: int, D: int) -> np.ndarray:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(sample),))).random(D)
 
 
 def sobol_engine(seed: int, D: int, key: int) -> qmc.Sobol:

@@ -9,16 +9,16 @@ from __future__ import annotations
 
 import logging
 import os
-import time
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from distributed import Client, Event, LocalCluster, as_completed
+from distributed import Client, Event, LocalCluster, WorkerPlugin, as_completed, get_client
 from distributed.security import Security
 
-from campaign.chunk import Chunk, Plan, run_chunk, stopping
+from campaign.chunk import Chunk, Plan, run_chunk, stopping, warm_up
 from campaign.compute import Cancelled
 
 SCHEDULER_ENV = "JETTISON_SCHEDULER"
@@ -41,13 +41,33 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
         security = None if tls is None else Security(
             tls_ca_file=str(tls[0]), tls_client_cert=str(tls[1]), tls_client_key=str(tls[2]), require_encryption=True)
         with Client(address, timeout="30s", security=security) as client:
+            client.register_plugin(Warm())
             yield client
         return
     n = n_workers or os.cpu_count() or 1
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address="127.0.0.1:0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        client.register_plugin(Warm())
         yield client
+
+
+class Warm(WorkerPlugin):
+    """Loads the kernel on every worker as it joins (those that replace lost ones too), in a
+    thread beside its first tasks: a task that comes first waits for the same import and cache
+    locks instead of paying for them again, and the worker is not held up."""
+
+    name = "jettison-warm-up"
+
+    def setup(self, worker: Any) -> None:
+        threading.Thread(target=_quietly_warm, name="jettison-warm-up", daemon=True).start()
+
+
+def _quietly_warm() -> None:
+    try:
+        warm_up()
+    except Exception:                      # noqa: BLE001 - a failed warm-up costs only its time:
+        logging.getLogger(__name__).exception("kernel warm-up failed")   # the first chunk loads it
 
 
 class Executor:
@@ -140,25 +160,44 @@ class Executor:
 
 
 class _Probe:
-    """Whether a stop event is set, asked of the scheduler at most every ``every`` seconds."""
+    """Whether a stop event is set, asked of the scheduler every ``every`` seconds by a thread of
+    its own: a probe that asked from the task's thread held the kernel for each round trip to
+    the busy driver process. (Not a long-poll ``Event.wait``: the waits still pending when a
+    cluster shuts down are logged as errors by its scheduler.)"""
 
     def __init__(self, name: str, every: float = 0.25):
-        self.event, self.every, self._next = Event(name), every, 0.0
+        # the task's client, found here: the watching thread is not a task and would find none
+        self.event, self.every = Event(name, client=get_client()), every
+        self._set = False
+        self._closed = threading.Event()
+        threading.Thread(target=self._watch, name="jettison-stop-probe", daemon=True).start()
+
+    def _watch(self) -> None:
+        while not self._closed.wait(self.every):
+            try:
+                if self.event.is_set():
+                    self._set = True
+                    return
+            except Exception:                  # noqa: BLE001 - a scheduler gone away: the task's
+                return                         # own result cannot be delivered either
 
     def __call__(self) -> bool:
-        now = time.monotonic()
-        if now < self._next:
-            return False
-        self._next = now + self.every
-        return self.event.is_set()
+        return self._set
+
+    def close(self) -> None:
+        self._closed.set()
 
 
 def stoppable(event: str | None, fn: Callable, *args: Any) -> Any:
     """``fn(*args)`` on a worker, its simulations polling the stop event ``event``."""
     if event is None:
         return fn(*args)
-    with stopping(_Probe(event)):
-        return fn(*args)
+    probe = _Probe(event)
+    try:
+        with stopping(probe):
+            return fn(*args)
+    finally:
+        probe.close()
 
 
 def chunk_key(plan: Plan, start: int, stop: int) -> str:

@@ -53,3 +53,27 @@ def test_spearman_matches_scipy_with_ties(pairs):
 
 def test_abs_ranks_order_by_magnitude_with_nan_last():
     assert abs_ranks(np.array([0.1, -0.9, np.nan, 0.5])).tolist() == [3, 1, 4, 2]
+
+
+def test_columns_are_read_in_groups_that_fit_the_budget(tmp_path, monkeypatch):
+    """``assemble._columns`` gives every column, in the order asked, whatever the group size; a
+    budget of one column's bytes reads them one at a time, a large one in one read."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from campaign import assemble
+
+    rng = np.random.default_rng(3)
+    data = {f"m{k}": rng.normal(size=10) for k in range(5)}
+    path = tmp_path / "t.parquet"
+    pq.write_table(pa.table(data), path)
+    names = ["m3", "m0", "m4", "m1", "m2"]
+    reads = []
+    real = pq.read_table
+    monkeypatch.setattr(assemble.pq, "read_table", lambda *a, **k: reads.append(k["columns"]) or real(*a, **k))
+    for budget, groups in ((80, 5), (160, 3), (10**9, 1)):
+        reads.clear()
+        got = list(assemble._columns(path, names, budget))
+        assert [n for n, _ in got] == names and len(reads) == groups
+        for n, v in got:
+            np.testing.assert_array_equal(v, data[n])

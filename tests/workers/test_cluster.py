@@ -46,3 +46,21 @@ def test_campaign_on_a_real_scheduler_survives_the_loss_of_a_worker(tmp_path, cl
     assert len(after) == 10 and at_kill < after     # the chunks missing at the kill were computed after it
     got = pq.read_table(tmp_path / "big" / "samples.parquet")
     assert got.num_rows == 400 and got.equals(reference)       # nothing lost, nothing duplicated
+
+
+def _kernel_loaded() -> bool:
+    from core.fused import stepper
+    return bool(stepper.run.overloads)
+
+
+def test_workers_load_the_kernel_as_they_join():
+    """A fresh worker has the compiled kernel loaded before any task asks for it
+    (``workers.cluster.Warm``): no chunk is submitted here, only the probe."""
+    from workers.cluster import connect
+    with connect(n_workers=1) as client:
+        deadline = time.monotonic() + 120
+        loaded = False
+        while not loaded and time.monotonic() < deadline:
+            loaded = all(client.run(_kernel_loaded).values())
+            time.sleep(0.2)
+        assert loaded
