@@ -56,17 +56,21 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     hist = _history_buffers(model, params.batch, idx, history)
     w = None
     lo, block = 0, CHUNK if check is None else 1
+    page = hi = 0       # the parameter rows of idx[page:hi], built CHUNK at a time (memory), not per block
     while lo < len(idx):
         if check is not None:
             check()
-        rows = idx[lo:lo + block]
-        p, st = layout.build(model, params.take(rows))
-        w = layout.work(model, st) if w is None else w
-        args = (rows, p, st, w, o, hist)
+        if lo >= hi:
+            page, hi = lo, min(lo + CHUNK, len(idx))
+            P, st = layout.build(model, params.take(idx[page:hi]))
+            w = layout.work(model, st) if w is None else w
+        end = min(lo + block, hi)
+        rows = idx[lo:end]
+        args = (rows, P[lo - page:end - page], st, w, o, hist)
         kernel = compiled(stepper.run, *args)
         start = time.perf_counter()
         kernel(*args)
-        lo += len(rows)
+        lo = end
         if check is not None:
             per_sample = (time.perf_counter() - start) / len(rows)
             block = int(min(CHUNK, max(1.0, STOP_SECONDS / max(per_sample, 1e-9))))

@@ -192,19 +192,23 @@ def test_the_kernel_records_the_histories_of_the_numpy_path(name):
         np.testing.assert_allclose(got[field], want[field], rtol=1e-9, atol=1e-9 * scale, err_msg=field)
 
 
-def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch):
+@pytest.mark.parametrize("chunk, check", [(2, None), (3, "blocks of one")])
+def test_chunks_of_the_parameter_block_map_to_their_samples(monkeypatch, chunk, check):
     """Parameter rows are built chunk by chunk for the samples the kernel runs (here four of
-    seven, in chunks of 2): each sample gets its own row, whatever its chunk, and none is handed
-    back (a wrong row is garbage, which the hand-back would otherwise hide)."""
+    seven, in chunks of 2 or 3; with a stop check, run in blocks of one sample inside the chunks
+    of rows): each sample gets its own row, whatever its chunk, and none is handed back (a wrong
+    row is garbage, which the hand-back would otherwise hide)."""
     import core.fused
     from core.simulate import _Run
     sc = load(examples.path("stage_skirt.yaml"))
     model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(7)), 7)
     ref = simulate(model, params, engine="numpy")
-    monkeypatch.setattr(core.fused, "CHUNK", 2)
+    monkeypatch.setattr(core.fused, "CHUNK", chunk)
+    monkeypatch.setattr(core.fused, "STOP_SECONDS", 1e-12)       # every block one sample
     rows = np.array([0, 2, 3, 6])
     run = _Run(model, params, np.zeros(0, int))
-    deferred, _ = core.fused.integrate(model, params, rows, {name: getattr(run, name) for name in core.fused.RUNNING})
+    deferred, _ = core.fused.integrate(model, params, rows, {name: getattr(run, name) for name in core.fused.RUNNING},
+                                       None if check is None else (lambda: None))
     assert deferred.tolist() == []
     np.testing.assert_array_equal(run.steps[rows], ref.steps[rows])
     y = inertial(run.y[rows], run.t[rows], run.frame[rows], params["stack_velocity"][rows])   # the engines' frame
