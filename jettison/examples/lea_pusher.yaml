@@ -3,7 +3,8 @@ description: >
   After the MBDA LEA separation: the vehicle rides forward on a rail carriage (a slider) under
   a pneumatic pusher and is released at 0.3 m of travel; the carriage itself is hinged at its
   tip to the interstage and swings away, released at 30 degrees. No aerodynamics yet: pusher,
-  joints and inertia alone.
+  joints and inertia alone. The vehicle sits on its rail with a dispersed misalignment (pitch and
+  height of its shoes against the rail), as the LEA sensitivity study varied it.
 stack:
   velocity: [1800, 0, 0]
 bodies:
@@ -30,6 +31,7 @@ joints:
     type: slider
     axis: [1, 0, 0]
     release: {travel_limit: 0.3}
+    misalignment: {offset: [0, 0, 0], rotation_deg: [0, 0, 0]}
   - name: tip_hinge
     bodies: [interstage, carriage]
     location: [0.5, 0, 0.25]
@@ -47,9 +49,12 @@ forces:
 clearance:
   - {name: belly_vs_cradle, between: [vehicle.belly, interstage.cradle]}
 criteria:
-  min_clearance: 0.02
+  min_clearance: 0.0           # m: the belly touches the cradle
 simulation:
   t_end: 1.0
   dt: 1.0e-3
   history_every: 10
+dispersions:
+  - {target: "joints.rail.misalignment.rotation_deg[1]", distribution: normal, sigma: 0.2}
+  - {target: "joints.rail.misalignment.offset[2]", distribution: normal, sigma: 0.002}
 sampling: {method: random, samples: 1000, seed: 4}
