@@ -56,7 +56,17 @@ def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarr
     point1, point2 = a <= 1e-24, e <= 1e-24
     s = np.where(point1, 0.0, np.where(point2, np.clip(-c / np.maximum(a, tiny), 0.0, 1.0), s))
     t = np.where(point2, 0.0, np.where(point1, np.clip(f / np.maximum(e, tiny), 0.0, 1.0), t))
-    return np.linalg.norm(p1 + s[..., None] * d1 - p2 - t[..., None] * d2, axis=-1)
+    d = np.linalg.norm(p1 + s[..., None] * d1 - p2 - t[..., None] * d2, axis=-1)
+    # nearly parallel (the branch above takes s = 0): a pair at an end may be closer. Segments
+    # meeting end to end at 2e-9 rad came out 3e-9 m apart (up to length x 1e-6 at the branch's
+    # limit); every endpoint's distance is a distance the pair attains, so the minimum is exact
+    # where the closest pair has an end, and never below the true distance.
+    parallel = ~(denom > 1e-12 * a * e)
+    if np.any(parallel):
+        ends = np.minimum(np.minimum(point_segment(p1, p2, q2), point_segment(q1, p2, q2)),
+                          np.minimum(point_segment(p2, p1, q1), point_segment(q2, p1, q1)))
+        d = np.where(parallel, np.minimum(d, ends), d)
+    return d
 
 
 def tube_radial(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

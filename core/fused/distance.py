@@ -103,7 +103,11 @@ def segment_segment(p1, q1, p2, q2):
         t = 0.0
     elif point1:
         t = _clip(f / max(e, tiny), 0.0, 1.0)
-    return norm(sub(add(p1, scale(s, d1)), add(p2, scale(t, d2))))
+    d = norm(sub(add(p1, scale(s, d1)), add(p2, scale(t, d2))))
+    if not denom > 1e-12 * a * e:      # nearly parallel: the ends too (core.clearance.segment_segment)
+        d = min(d, point_segment(p1, p2, q2), point_segment(q1, p2, q2),
+                point_segment(p2, p1, q1), point_segment(q2, p1, q1))
+    return d
 
 
 @njit(**SMALL)

@@ -56,3 +56,15 @@ def test_tube_cases_of_the_spec():
     assert np.isclose(point_tube(crossed, a, b, r, side), -0.2)
     outside_side = tube_side(np.array([1.0, 1.5, 0.0]), a, b, r)
     assert np.isclose(point_tube(np.array([1.0, 1.5, 0.0]), a, b, r, outside_side), 0.5)
+
+
+def test_segments_meeting_end_to_end_nearly_parallel_touch():
+    """Hypothesis's case (a CI run): two segments sharing the end (1, 0, 0) at 2e-9 rad took the
+    parallel branch's s = 0 and came out 3.0e-9 m apart; they touch. Both engines."""
+    from core.fused.distance import segment_segment as fused
+    p1, q1 = np.full(3, 2.14867006e-09), np.array([1.0, 0.0, 0.0])
+    p2, q2 = np.array([1.0, 0.0, 0.0]), np.zeros(3)
+    assert segment_segment(p1, q1, p2, q2) == 0.0
+    assert fused(tuple(p1), tuple(q1), tuple(p2), tuple(q2)) == 0.0
+    # collinear with a gap: the gap, from either end
+    assert segment_segment(np.zeros(3), np.array([1.0, 0, 0]), np.array([1.5, 0, 0]), np.array([3.0, 0, 0])) == 0.5
