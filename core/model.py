@@ -90,6 +90,9 @@ class Model:
     t_end: float
     dt: float
     history_every: int
+    integrator: str = "rk4"           # rk4 (fixed dt) | dopri5 (error-controlled, core.control)
+    rtol: float = 1e-8
+    atol: float = 1e-9
     aero: AeroModel | None = None     # tables of core.aero (None: no aerodynamic loads)
     # (N,) bool: the body has propellant (core.propellant)
     propellant_body: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
@@ -112,7 +115,10 @@ class Model:
 
     @property
     def free_flight_dt(self) -> float:
-        """Step once nothing is in contact: up to the history interval, at most 20 dt."""
+        """Step once nothing is in contact: with rk4 up to the history interval, at most 20 dt; with
+        dopri5 the largest step there, the history interval (the error sets the step)."""
+        if self.integrator == "dopri5":
+            return self.history_dt
         return self.dt * max(1, min(self.history_every, 20))
 
 

@@ -1,11 +1,14 @@
 """Integrate a batch of separations: the stepping loop, its events and the per-sample metrics.
 
-Step rule: a sample steps at the scenario's ``dt`` while any joint or bushing is engaged or any
-spring, pusher or thruster acts on it, and at ``Model.free_flight_dt`` (the history interval,
-at most 20 dt) once nothing does. Every step is shortened to land on the sample's next
-scheduled event, and cut at the root of any state event (see ``core.events``), so mode changes
-happen exactly between steps. A sample whose state turns non-finite is frozen and marked
-failed; the rest of the batch goes on.
+Step rule: with ``rk4``, a sample steps at the scenario's ``dt`` while any joint or bushing is
+engaged or any spring, pusher or thruster acts on it, and at ``Model.free_flight_dt`` (the history
+interval, at most 20 dt) once nothing does. With ``dopri5`` those are the largest steps (in free
+flight the history interval), and the error controller of ``core.control`` chooses the step below
+them; a rejected step leaves its sample where it was, and the clearance minimum is also looked for
+between step ends, on the step's dense output (``core.closest``). Every step is shortened to land
+on the sample's next scheduled event, and cut at the root of any state event (see
+``core.events``), so mode changes happen exactly between steps. A sample whose state turns
+non-finite is frozen and marked failed; the rest of the batch goes on.
 """
 
 from __future__ import annotations
@@ -15,12 +18,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core import clearance, events, fused, integrator, misalignment, propellant, thrusters
+from core import clearance, closest, control, events, fused, integrator, misalignment, propellant, thrusters
 from core import quaternion as quat
 from core.bodies import QUAT, inertial, initial_state, kinematics, recentre
 from core.dynamics import Aux, Mode, point_separation, rhs
 from core.model import Model, Params
 from core.power import QUADRATURES, kinetic_energy
+from core.tableau import TABLEAUX
 
 OK, FAILED = 0, 1
 ROUNDING = 8.0 * np.finfo(float).eps     # relative rounding of a kinetic energy, floor of its scale
@@ -88,6 +92,10 @@ class _Run:
         self.B = B
         self.lay = events.layout(model, params)
         self.tol = 1e-9 * model.dt
+        self.tableau = TABLEAUX[model.integrator]
+        self.adaptive = model.integrator == "dopri5"
+        self.h_next = np.full(B, np.inf)        # dopri5: the controller's proposal (inf: the largest step)
+        self.rejected = np.zeros(B, bool)       # dopri5: the step under way was rejected before
         self.t = np.zeros(B)
         # the engines' frame moves with the stack's initial velocity (core.bodies.inertial)
         self.y = initial_state(params["body_cg"], np.zeros((B, 3)), np.zeros((B, 3)),
@@ -116,6 +124,8 @@ class _Run:
         P = model.clearance.n_pair
         self.cl_min = np.full((B, P), np.inf)
         self.cl_time = np.zeros((B, P))
+        self.cl_now = np.zeros((B, P))          # at the current state: a step's start for core.closest
+        self.cl_rate = np.zeros((B, P))         # dopri5: the clearance rates there
         self.f_max = np.zeros((B, L + U))
         self.m_max = np.zeros((B, L + U))
         self.load_max = np.full((B, L + U, 6), -np.inf)     # signed extremes per axis (SPEC 13)
@@ -244,6 +254,8 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
     k, aux, ev = _settle(run, all_idx, k, aux, ev)
     q = aux.power.copy()
     _metrics(run, all_idx, aux)
+    if run.adaptive and model.clearance.n_pair:
+        run.cl_rate = _clearance_rate(run, all_idx, k)
     _record(run, all_idx, aux)
     active = np.ones(B, bool)
     while active.any():
@@ -255,30 +267,39 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         p = run.params_of(idx)
         mode = run.mode if full else run.mode.take(idx)
         t0, y0, k0, q0, ev0 = sub(run.t), sub(run.y), sub(k), sub(q), sub(ev)
-        h = _step_size(run, idx, t0, mode, p)
+        h, h0 = _step_size(run, idx, t0, mode, p)
         t1 = t0 + h
         nxt = _next_times(run, idx, t0, mode, p)
         t1 = np.where(np.abs(t1 - nxt) <= run.tol, nxt, t1)
-        y1, dq = integrator.step(run.f(mode, p), t0, y0, h, k0, q0)
+        f = run.f(mode, p)
+        y1, dq, ks = integrator.stages(f, t0, y0, h, k0, q0, run.tableau)
         k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
+        accepted = _control(run, idx, t0, y0, y1, h, h0, ks, k1) if run.adaptive else np.ones(len(idx), bool)
+        k_end = k1
         sign0, live = events.live(ev0, run.lay.kink)
-        crossed = (live & (sign0 * ev1 < 0.0)).any(axis=1)
+        crossed = (live & (sign0 * ev1 < 0.0)).any(axis=1) & accepted
         if crossed.any():
             c = np.flatnonzero(crossed)
             y1, k1, aux1, ev1, t1, dq = _locate(run, c, (t0, y0, k0, q0, ev0, h), sign0, live, mode, p,
                                                 (y1, k1, aux1, ev1, t1, dq))
         fired = live & (sign0 * ev1 < 0.0)
-        bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2)))
+        bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2))) & accepted
         for i in np.flatnonzero(bad):
             run.status[idx[i]] = FAILED
             run.error[idx[i]] = f"non-finite state at t = {t0[i]:.6g} s (singular or diverging dynamics)"
-        good = ~bad
+        good = ~bad & accepted
         gi = idx[good]
+        if run.adaptive and model.clearance.n_pair:     # before t0 and y0 (views of the run's arrays) move
+            g = np.flatnonzero(good)
+            span = ((t0[g], y0[g], h[g], [x[g] for x in ks], k_end[g]), (t1[g] - t0[g]) / h[g])
         run.t[gi], run.y[gi] = t1[good], y1[good]
         run.steps[gi] += 1
         run.work[gi] += dq[good]
         aux_g = _take_aux(aux1, good)
+        cl_start = run.cl_now[gi].copy()
         _metrics(run, gi, aux_g)
+        if run.adaptive and model.clearance.n_pair:
+            _between(run, gi, *span, cl_start, k1[good])
         # actions: state events, then the scheduled releases at the new time
         mode_g = run.mode.take(gi)
         released_j, released_b = events.apply(fired[good], mode_g, run.lay)
@@ -296,17 +317,37 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         _recentre(run, gi[~changed])
         _record(run, gi, aux_g)
         active[idx[bad]] = False
+        active[idx[run.status[idx] == FAILED]] = False
         active[gi] = run.t[gi] < model.t_end - run.tol
 
 
-def _step_size(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
-    """Contact step ``dt`` or the free-flight step, shortened to the next scheduled event."""
+def _step_size(run: _Run, idx, t, mode: Mode, p) -> tuple[np.ndarray, np.ndarray]:
+    """The step, shortened to the next scheduled event, and the step before that shortening: the
+    contact step ``dt`` or the free-flight step (with dopri5, no more than the controller's proposal)."""
     busy = (mode.joint_engaged.any(axis=1) | mode.bushing_engaged.any(axis=1)
             | (mode.spring_contact & p["spring_enabled"]).any(axis=1)
             | (mode.pusher_contact & p["pusher_enabled"]).any(axis=1)
             | thrusters.burning(t, run.model, p, mode).any(axis=1))
     h = np.where(busy, run.model.dt, run.model.free_flight_dt)
-    return np.minimum(h, _next_times(run, idx, t, mode, p) - t)
+    if run.adaptive:
+        h = np.minimum(h, run.h_next[idx])
+    return np.minimum(h, _next_times(run, idx, t, mode, p) - t), h
+
+
+def _control(run: _Run, idx, t0, y0, y1, h, h0, ks, k1) -> np.ndarray:
+    """dopri5: accept or reject the steps (``core.control``), set the next proposals; a sample whose
+    step would fall below ``MIN_STEP`` dt (or about 10 ulp of t) fails."""
+    m = run.model
+    norm = control.error_norm(h, y0, y1, ks, k1, m.rtol, m.atol)
+    accepted = norm < 1.0
+    run.h_next[idx] = control.next_step(h, h0, norm, run.rejected[idx])
+    run.rejected[idx] = ~accepted
+    small = ~accepted & (run.h_next[idx] < np.maximum(control.MIN_STEP * m.dt, control.ULPS * np.abs(t0)))
+    for i in np.flatnonzero(small):
+        run.status[idx[i]] = FAILED
+        run.error[idx[i]] = (f"step size below {control.MIN_STEP:g} dt at t = {t0[i]:.6g} s for rtol "
+                             f"{m.rtol:g}, atol {m.atol:g} (singular or diverging dynamics)")
+    return accepted
 
 
 def _next_times(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
@@ -340,7 +381,7 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
         width = hi - lo
         theta = np.clip(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width, hi - 1e-3 * width)
         hh = theta * h
-        yt, dqt = integrator.step(f, t0, y0, hh, k0, q0)
+        yt, dqt = integrator.step(f, t0, y0, hh, k0, q0, run.tableau)
         tt = t0 + hh
         kt, auxt, evt = run.end_eval(tt, yt, mc, pc)
         ft = phi(evt)
@@ -457,6 +498,39 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
         better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
         run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
         run.cl_min[gi] = np.minimum(run.cl_min[gi], cl)
+        run.cl_now[gi] = cl
+
+
+def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """``(len(gi), P)`` clearance rates of the current states of samples ``gi`` (derivatives ``k``),
+    forward-differenced over ``closest.RATE_STEP`` dt (``cl_now`` holds the clearances)."""
+    eps = closest.RATE_STEP * run.model.dt
+    cl = clearance.evaluate(kinematics(run.y[gi] + eps * k), run.model.clearance, run.params_of(gi))
+    return (cl - run.cl_now[gi]) / eps
+
+
+def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_start: np.ndarray,
+             k_now: np.ndarray) -> None:
+    """Fold the clearance minima inside the accepted dopri5 steps of samples ``gi`` (``core.closest``)
+    into the running minima; ``step`` is (t0, y0, h, the stage derivatives, the end derivative),
+    ``k_now`` the derivatives at the steps' (possibly cut) ends."""
+    t0, y0, h, ks, k1 = step
+    p = run.params_of(gi)
+    rate = _clearance_rate(run, gi, k_now)
+    search = (run.cl_rate[gi] < 0.0) & (rate > 0.0)
+    run.cl_rate[gi] = rate
+    if not search.any():
+        return
+
+    def at(rows, theta):
+        y = control.dense(y0[rows], h[rows], [k[rows] for k in ks], k1[rows], theta)
+        return clearance.evaluate(kinematics(y), run.model.clearance, p.take(rows))
+
+    tol = (events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)) / h
+    best, where = closest.between(at, cl_start, run.cl_now[gi], theta_end, search, tol)
+    better = best < run.cl_min[gi] - clearance.MIN_TIME_TIE
+    run.cl_time[gi] = np.where(better, (t0 + where.T * h).T, run.cl_time[gi])
+    run.cl_min[gi] = np.minimum(run.cl_min[gi], best)
 
 
 def _record(run: _Run, gi: np.ndarray, aux: Aux) -> None:

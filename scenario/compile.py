@@ -174,6 +174,7 @@ def compile_scenario(sc: Scenario, overrides: dict[str, np.ndarray] | None = Non
         gravity=g.model,
         clearance=cm,
         t_end=sc.simulation.t_end, dt=sc.simulation.dt, history_every=sc.simulation.history_every,
+        integrator=sc.simulation.integrator, rtol=sc.simulation.rtol, atol=sc.simulation.atol,
         aero=aero,
         propellant_body=np.array([b.propellant is not None for b in sc.bodies], bool),
         body_fixed=np.array([b.fixed for b in sc.bodies], bool),

@@ -528,7 +528,11 @@ class Criteria(Strict):
 class Simulation(Strict):
     t_end: Positive
     dt: Positive
-    integrator: Literal["rk4"] = "rk4"
+    integrator: Literal["rk4", "dopri5"] = "rk4"
+    # dopri5 (SPEC 14): local error within rtol |y| + atol per component; below 1e-13 the error
+    # estimate is rounding and the step would shrink without end
+    rtol: Annotated[float, Field(ge=1e-13, le=0.1)] = 1e-8
+    atol: Positive = 1e-9
     baumgarte_eta: NonNegative = 0.0
     history_every: Annotated[Count, Field(ge=1)] = 10
 

@@ -31,6 +31,8 @@ from core.bushings import (
     P_BU_RELEASE,
 )
 from core.clearance import MIN_TIME_TIE
+from core.closest import GRID, RATE_STEP, fused_between
+from core.control import MIN_STEP, ULPS, fused_error_norm, fused_next_step
 from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
 from core.fused import constraints, distance, forces, kin
 from core.fused.cache import njit
@@ -51,13 +53,27 @@ from core.fused.constraints import (
 )
 from core.fused.distance import N_PAIR
 from core.fused.kin import M_OUT, N_BODY
-from core.fused.layout import C_DT, C_FREE_DT, C_HISTORY_DT, C_T_END, C_TOL, N_A, N_EVENT, N_M, P_CONST, S_KINK
+from core.fused.layout import (
+    C_ADAPTIVE,
+    C_ATOL,
+    C_DT,
+    C_FREE_DT,
+    C_HISTORY_DT,
+    C_RTOL,
+    C_T_END,
+    C_TOL,
+    N_A,
+    N_EVENT,
+    N_M,
+    P_CONST,
+    S_KINK,
+)
 from core.fused.power import A_POW, M_FRAME, P_X0, recentre
 from core.fused.vec import ALLOCATING, JIT, SMALL
 from core.propellant import E_PROP
 from core.pushers import E_PU_CONTACT, K_PUSHER, M_PU_CONTACT, N_PUSHER, P_PU_ON, P_PU_TKINK
 from core.springs import E_SP_CONTACT, M_SP_CONTACT, N_SPRING, P_SP_ON, P_SP_PRELOAD
-from core.tableau import RK4
+from core.tableau import DOPRI5, RK4
 from core.thrusters import (
     K_THRUSTER,
     M_T_ON,
@@ -85,7 +101,9 @@ Hist = namedtuple("Hist", ["on", "n", "sample", "t", "y", "frame", "force", "mom
 
 DONE, DEFER = 0, 2
 INF = math.inf
-_C, _A, _B, _S = RK4.c, RK4.a, RK4.b, len(RK4.c)
+# the tableaux as the kernel's stepper takes them: (c, a, b), each a uniform tuple
+_RK4 = (RK4.c, RK4.a, RK4.b)
+_DOPRI5 = (DOPRI5.c, DOPRI5.a, DOPRI5.b)
 
 
 @njit(**JIT)
@@ -147,33 +165,43 @@ def _stage(k1, S, j):
 
 
 @njit(**JIT)
-def rk4(t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
-    """``core.integrator.step`` for one sample, on ``core.tableau.RK4``; ``S (s, N, 13)`` holds the
-    stage state (``S[0]``) and the stage derivatives after k1. ``q1`` is k1's aux (its ``(P, |P|)``); returns
-    (solver ok, the increments of the two quadratures)."""
+def step(tab, t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
+    """``core.integrator.step`` for one sample on the tableau ``tab`` (``_RK4``, ``_DOPRI5``); ``S (s, N, 13)``
+    holds the stage state (``S[0]``) and the stage derivatives after k1 (``S[i]``, stage i). ``q1`` is
+    k1's aux (its ``(P, |P|)``); returns (solver ok, the increments of the two quadratures)."""
+    C, A, B = tab
+    s = len(C)
     N = y.shape[0]
     ys = S[0]
     ok = True
-    q0, qa = _B[0] * q1[st[A_POW]], _B[0] * q1[st[A_POW] + 1]
-    for i in range(1, _S):
+    q0, qa = B[0] * q1[st[A_POW]], B[0] * q1[st[A_POW] + 1]
+    for i in range(1, s):
         first = True
         for j in range(i):
-            if _A[i][j] != 0.0:
-                _axpy(ys, y if first else ys, _A[i][j] * h, _stage(k1, S, j))
+            if A[i][j] != 0.0:
+                _axpy(ys, y if first else ys, A[i][j] * h, _stage(k1, S, j))
                 first = False
-        ok &= forces.rhs(t + _C[i] * h, ys, S[i], p, st, w, m, scratch)
-        q0 += _B[i] * scratch[st[A_POW]]
-        qa += _B[i] * scratch[st[A_POW] + 1]
+        ok &= forces.rhs(t + C[i] * h, ys, S[i], p, st, w, m, scratch)
+        q0 += B[i] * scratch[st[A_POW]]
+        qa += B[i] * scratch[st[A_POW] + 1]
     for n in range(N):
         for c in range(13):
-            acc = _B[0] * k1[n, c]
-            for i in range(1, _S):
-                acc += _B[i] * S[i][n, c]
+            acc = B[0] * k1[n, c]
+            for i in range(1, s):
+                acc += B[i] * S[i][n, c]
             y1[n, c] = y[n, c] + h * acc
         q = math.sqrt(y1[n, 6] ** 2 + y1[n, 7] ** 2 + y1[n, 8] ** 2 + y1[n, 9] ** 2)
         for c in range(6, 10):
             y1[n, c] /= q
     return ok, h * q0, h * qa
+
+
+@njit(**JIT)
+def take_step(adaptive, t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
+    """``step`` on the run's tableau."""
+    if adaptive:
+        return step(_DOPRI5, t, y, h, k1, q1, p, st, w, m, scratch, S, y1)
+    return step(_RK4, t, y, h, k1, q1, p, st, w, m, scratch, S, y1)
 
 
 @njit(**JIT)
@@ -402,12 +430,13 @@ def _finite(a):
 
 
 @njit(**JIT)
-def locate(t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live):
+def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live):
     """Cut the step at the first root of the live columns (``core.simulate._locate``).
 
     ``T (4, N, 13)`` holds y1, k1 (the step's end, replaced by the state just past the root) and
-    the trial yt, kt; ``a0`` is the aux of the step's start, ``dq`` the quadratures' increments of
-    the full step. Returns (end time, solver ok, the increments of the step as cut).
+    the trial yt, kt; ``S`` the trials' stages (not the step's: the dense output reads those);
+    ``a0`` is the aux of the step's start, ``dq`` the quadratures' increments of the full step.
+    Returns (end time, solver ok, the increments of the step as cut).
     """
     y1, k1, yt, kt = T[0], T[1], T[2], T[3]
     lo, hi = 0.0, 1.0
@@ -420,7 +449,7 @@ def locate(t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign
             break
         width = hi - lo
         theta = min(max(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width), hi - 1e-3 * width)
-        ok_t, dq0, dqa = rk4(t0, y0, theta * h, k0, a0, p, st, w, m, at, S, yt)
+        ok_t, dq0, dqa = take_step(adaptive, t0, y0, theta * h, k0, a0, p, st, w, m, at, S, yt)
         ok &= ok_t
         tt = t0 + theta * h
         ok &= end_eval(tt, yt, kt, p, st, w, m, at, evt)
@@ -461,21 +490,41 @@ def initial_mode(p, st, m):
 
 
 @njit(**JIT)
-def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
+def clearance_rate(y, k, p, st, w, cl, yd, clt, rate):
+    """``core.simulate._clearance_rate``: ``rate (P,)`` of the state ``y`` (derivative ``k``, clearances
+    ``cl``)."""
+    eps = RATE_STEP * const(p, st, C_DT)
+    _axpy(yd, y, eps, k)
+    kin.kinematics(yd, st, w)
+    distance.evaluate(yd, p, st, w, clt)
+    for q in range(st[N_PAIR]):
+        rate[q] = (clt[q] - cl[q]) / eps
+
+
+@njit(**JIT)
+def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist):
     """Integrate sample b (parameter row ``p``) from ``out.y[b]`` to t_end; DONE or DEFER.
 
     ``A (3, n_a)``: aux of the current state, the step's end and the trials; ``E (3, n_ev)``:
-    their event columns; ``Y (10, N, 13)``: y, k, then the stage buffers of ``rk4`` and ``locate``.
+    their event columns; ``Y (22, N, 13)``: y, k, the stage buffers of ``step`` (6) and ``locate``
+    (4 + 6), the dense state, the step's end derivative and its start (y, k); ``C (4, P)``: the
+    clearances at the step's start, trial clearances and the clearance rates at the step's ends;
+    ``g (GRID + 2,)`` scratch of ``core.closest``.
     """
     a, a1, at = A[0], A[1], A[2]
     ev, ev1, evt = E[0], E[1], E[2]
-    y, k, S, T = Y[0], Y[1], Y[2:6], Y[6:10]
+    y, k, S, T, S2 = Y[0], Y[1], Y[2:8], Y[8:12], Y[12:18]
+    yd, k_end, y_start, k_start = Y[18], Y[19], Y[20], Y[21]
+    cl_start, clt, rate0, rate1 = C[0], C[1], C[2], C[3]
     y1, k1 = T[0], T[1]
     rel, work = out.release[b], out.work[b]
     tally = (out.f_max[b], out.m_max[b], out.drift[b], out.drift_rot[b], out.cl_min[b], out.cl_time[b],
              out.load_max[b], out.load_min[b])
     t_end, tol = const(p, st, C_T_END), const(p, st, C_TOL)
     dt, free_dt = const(p, st, C_DT), const(p, st, C_FREE_DT)
+    adaptive = const(p, st, C_ADAPTIVE) != 0.0
+    rtol, atol = const(p, st, C_RTOL), const(p, st, C_ATOL)
+    between = adaptive and st[N_PAIR] > 0
     _copy2(y, out.y[b])
     initial_mode(p, st, m)
     propellant.fused_constant(p, st, w)
@@ -484,18 +533,37 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
     ok = end_eval(t, y, k, p, st, w, m, a, ev)
     ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
     metrics(t, y, p, st, w, a, cl, tally)
+    if between:
+        clearance_rate(y, k, p, st, w, cl, yd, clt, rate0)
     record(b, t, y, p, st, w, m, a, cl, hist)
     next_hist = next_history(t, 0.0, p, st)
     steps = 0
     n = ev.shape[0]
+    h_next, rejected = INF, False
     while ok and t < t_end - tol:
         nxt = next_scheduled(t, p, st, m, next_hist)
-        h = min(dt if busy(t, p, st, m) else free_dt, nxt - t)
+        h0 = dt if busy(t, p, st, m) else free_dt
+        if adaptive:
+            h0 = min(h0, h_next)
+        h = min(h0, nxt - t)
         t1 = nxt if abs(t + h - nxt) <= tol else t + h
-        ok_s, dq0, dqa = rk4(t, y, h, k, a, p, st, w, m, at, S, y1)
+        ok_s, dq0, dqa = take_step(adaptive, t, y, h, k, a, p, st, w, m, at, S, y1)
         ok &= ok_s
         dq = (dq0, dqa)
         ok &= end_eval(t1, y1, k1, p, st, w, m, a1, ev1)
+        if adaptive:
+            norm = fused_error_norm(h, y, y1, k, S, k1, rtol, atol)
+            h_next = fused_next_step(h, h0, norm, rejected)
+            rejected = not norm < 1.0
+            if rejected:
+                if h_next < max(MIN_STEP * dt, ULPS * abs(t)):
+                    ok = False      # the numpy path reports it
+                continue
+            if between:
+                _copy2(k_end, k1)
+                _copy2(y_start, y)
+                _copy2(k_start, k)
+                _copy(cl_start, cl)
         crossed = False
         for e in range(n):
             if is_kink(st, e):
@@ -507,14 +575,15 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
             sign0[e] = s0
             crossed |= live[e] and s0 * ev1[e] < 0.0
         if crossed:
-            t1, ok_root, dq = locate(t, y, k, a, ev, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live)
+            t1, ok_root, dq = locate(adaptive, t, y, k, a, ev, h, dq, p, st, w, m, S2, T, ev1, evt, a1, at, sign0,
+                                     live)
             ok &= ok_root
         if not (ok and _finite(y1) and _finite(k1)):
             ok = False
             break
         for e in range(n):
             fired[e] = live[e] and sign0[e] * ev1[e] < 0.0
-        t = t1
+        t0, t = t, t1
         _copy2(y, y1)
         _copy2(k, k1)
         _copy(ev, ev1)
@@ -523,6 +592,11 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, hist):
         work[0] += dq[0]
         work[1] += dq[1]
         metrics(t, y, p, st, w, a, cl, tally)
+        if between:
+            clearance_rate(y, k, p, st, w, cl, yd, clt, rate1)
+            fused_between(t0, y_start, h, k_start, S, k_end, (t - t0) / h, (ROOT_ATOL + ROOT_RTOL * abs(t0)) / h,
+                          p, st, w, yd, clt, g, cl_start, cl, rate0, rate1, tally[4], tally[5])
+            _copy(rate0, rate1)
         changed = apply(t, fired, p, st, m, rel)
         changed |= scheduled_actions(t, p, st, m, rel)
         if changed:
@@ -549,9 +623,10 @@ def run(idx, P, st, w, out, hist):
     N, n = st[N_BODY], st[N_EVENT]
     m = np.zeros(st[N_M])
     A, E = np.zeros((3, st[N_A])), np.zeros((3, n))
-    Y = np.zeros((10, N, 13))
+    Y = np.zeros((22, N, 13))
     fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
+    C, g = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2)
     for i in range(idx.shape[0]):
         b = idx[i]
-        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, hist)
+        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist)

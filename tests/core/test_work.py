@@ -102,37 +102,44 @@ misalignment_st = st.fixed_dictionaries({
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(springs=springs_st, release=st.sampled_from([0.0, 0.013, 0.05]), dt=st.sampled_from([2.5e-4, 5e-4, 1e-3]),
        history_every=st.sampled_from([1, 2, 3, 5, 10, 20]),
-       cg=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
-def test_kickoff_energy_is_the_springs_work(springs, release, dt, history_every, cg):
-    """Random free-space kick-offs, both engines: the closed-form work, and the engine's own balance."""
-    doc = kickoff(springs, release, dt, history_every, [1.2, cg[0], cg[1]], 0.25)
+       cg=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)), rtol=st.sampled_from([None, 1e-6, 1e-8, 1e-10]))
+def test_kickoff_energy_is_the_springs_work(springs, release, dt, history_every, cg, rtol):
+    """Random free-space kick-offs, both engines, rk4 or dopri5: the closed-form work, and the
+    engine's own balance."""
+    doc = with_rtol(kickoff(springs, release, dt, history_every, [1.2, cg[0], cg[1]], 0.25), rtol)
+    bound = 1e-6 if rtol is None else max(1e-6, 100.0 * rtol)
     work = spring_work(springs)
     for engine in ENGINES:
         ke, res = final_energy(doc, engine)
         # a spring tilted by up to 0.1 rad may touch again as B tips off: then it does more work
         # than its stroke's, which the closed form cannot know; the engine's balance still holds
-        assert ke >= work * (1.0 - 1e-6)
-        assert abs(res.energy_error_rel[0]) < 1e-6, engine
+        assert ke >= work * (1.0 - bound)
+        assert abs(res.energy_error_rel[0]) < bound, engine
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(spring=st.none() | spring_st, pusher=st.sampled_from([None, "extension", "time"]),
        bushing=st.booleans(), thruster=st.sampled_from([None, "at", "after"]), aero=st.booleans(),
        gravity=st.booleans(), dt=st.sampled_from([2.5e-4, 5e-4, 1e-3]), history_every=st.sampled_from([1, 3, 10, 20]),
-       release=st.sampled_from([0.0, 0.02, 0.05]), misalignment=st.none() | misalignment_st)
+       release=st.sampled_from([0.0, 0.02, 0.05]), misalignment=st.none() | misalignment_st,
+       rtol=st.sampled_from([None, 1e-6, 1e-8, 1e-10]))
 def test_every_load_is_in_the_work_balance(spring, pusher, bushing, thruster, aero, gravity, dt, history_every,
-                                           release, misalignment):
+                                           release, misalignment, rtol):
     """Springs, pushers (by extension, by time), bushings, thrusters (fixed start, after a release),
     aero with interaction tables, gravity and the weld's constraint loads, the weld aligned or
     misaligned: the kinetic-energy change equals the integral of the loads' power on both engines,
-    and the engines agree."""
-    doc = mixed(spring, pusher, bushing, thruster, aero, gravity, dt, history_every, release, misalignment)
+    and the engines agree. With rk4 (``rtol`` None) at the drawn dt; with dopri5 at the drawn rtol,
+    dt its largest step: the balance is its local error's sum, a few rtol (bound 100 rtol, or
+    the rk4 bound where that is larger)."""
+    doc = with_rtol(mixed(spring, pusher, bushing, thruster, aero, gravity, dt, history_every, release, misalignment),
+                    rtol)
     model, params = compile_scenario(validate(doc), None, 1)
     out = {engine: simulate(model, params, engine=engine) for engine in ENGINES}
+    bound = 1e-6 if rtol is None else max(1e-6, 100.0 * rtol)
     for engine, res in out.items():
         assert res.status[0] == 0, res.error[0]
         err = abs(res.energy_error_rel[0])
-        if err >= 1e-6 and bushing and misalignment is not None:
+        if err >= bound and bushing and misalignment is not None and rtol is None:
             # a bushing across a misaligned weld starts deflected (2 degrees are 7 kN m on its
             # 2e5 N m/rad) and rings once the weld lets go: RK4's truncation, 16 times smaller at
             # half the step (measured 2.2e-6, 1.3e-7, 7.9e-9 at 1, 0.5, 0.25 ms); a load missing
@@ -141,8 +148,15 @@ def test_every_load_is_in_the_work_balance(spring, pusher, bushing, thruster, ae
             finer = simulate(*compile_scenario(validate(half), None, 1), engine=engine)
             assert abs(finer.energy_error_rel[0]) < err / 10, (engine, err, doc)
         else:
-            assert err < 1e-6, (engine, res.energy_error[0], doc)
+            assert err < bound, (engine, res.energy_error[0], doc)
     np.testing.assert_allclose(out["numba"].y_end[..., 3:6], out["numpy"].y_end[..., 3:6], rtol=1e-9, atol=1e-9)
+
+
+def with_rtol(doc: dict, rtol: float | None) -> dict:
+    """``doc`` on dopri5 at ``rtol`` (atol 1e-3 rtol), or as it is (rk4) for None."""
+    if rtol is not None:
+        doc["simulation"].update(integrator="dopri5", rtol=rtol, atol=1e-3 * rtol)
+    return doc
 
 
 def test_the_balance_sees_a_load_whose_power_is_missing(monkeypatch):

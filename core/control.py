@@ -1,0 +1,112 @@
+"""Error control of an embedded pair (``core.tableau.DOPRI5``): the local error's norm, the next step
+size and the dense output, the numpy form and the kernel's (``fused_*``) side by side.
+
+The norm is the largest ratio over the state's components of the error estimate to
+``atol + rtol * max(|y0|, |y1|)`` (SPEC 14: every component within its tolerance; scipy's RK45,
+whose controller this is, takes the root mean square instead). A step is accepted when the norm is
+below 1; the next step is ``h`` times ``min(MAX_FACTOR, SAFETY * norm^(-1/5))`` (at most 1 after a
+rejection of the same step), or ``max(MIN_FACTOR, SAFETY * norm^(-1/5))`` after a rejection.
+Landing on a scheduled time shortens a step without the error asking for it; the proposal the
+shortened step interrupted is kept when that step's error would let the step grow.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from core.fused.cache import njit
+from core.fused.vec import JIT
+from core.tableau import DOPRI5, MAX_FACTOR, MIN_FACTOR, SAFETY
+
+EXPONENT = -1.0 / (DOPRI5.order)       # the embedded estimate is of order 4: error ~ h^5
+# a proposal below this many dt (or 10 ulp of t) fails the sample: no separation is resolved by it
+MIN_STEP = 1e-12
+ULPS = 10.0 * np.finfo(float).eps
+_E, _P = DOPRI5.e, DOPRI5.dense
+
+
+def error_norm(h: np.ndarray, y0: np.ndarray, y1: np.ndarray, ks: list[np.ndarray], k1: np.ndarray,
+               rtol: float, atol: float) -> np.ndarray:
+    """``(B,)`` norm of the local error of steps ``h (B,)`` from ``y0`` to ``y1 (B, N, 13)``, with stage
+    derivatives ``ks`` (s of ``(B, N, 13)``) and the end derivative ``k1``; inf when non-finite."""
+    err = _E[0] * ks[0]
+    for e, k in zip(_E[1:], ks[1:] + [k1], strict=True):
+        if e != 0.0:
+            err = err + e * k
+    err = h[:, None, None] * err
+    scale = atol + rtol * np.maximum(np.abs(y0), np.abs(y1))
+    n = np.abs(err / scale).max(axis=(1, 2))
+    return np.where(np.isfinite(n), n, np.inf)
+
+
+def next_step(h: np.ndarray, proposed: np.ndarray, norm: np.ndarray, rejected: np.ndarray) -> np.ndarray:
+    """``(B,)`` next proposal after a step of ``h`` (shortened from ``proposed`` or not) whose error is
+    ``norm``; ``rejected`` says whether this step was rejected before (then it may not grow)."""
+    with np.errstate(divide="ignore"):
+        grow = np.where(norm == 0.0, MAX_FACTOR, np.minimum(MAX_FACTOR, SAFETY * norm ** EXPONENT))
+        shrink = np.maximum(MIN_FACTOR, SAFETY * np.where(np.isfinite(norm), norm, 1e300) ** EXPONENT)
+    grow = np.where(rejected, np.minimum(1.0, grow), grow)
+    accepted = np.where(grow >= 1.0, np.maximum(h * grow, proposed), h * grow)
+    return np.where(norm < 1.0, accepted, h * shrink)
+
+
+def dense(y0: np.ndarray, h: np.ndarray, ks: list[np.ndarray], k1: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``(B, N, 13)`` state at ``t0 + theta h`` (``theta (B,)`` in [0, 1]) on the continuous extension of
+    the steps; quaternions normalised."""
+    x = theta[:, None, None]
+    acc = np.zeros_like(y0)
+    for row, k in zip(_P, ks + [k1], strict=True):
+        w = ((row[3] * x + row[2]) * x + row[1]) * x + row[0]
+        if any(row):
+            acc = acc + (w * x) * k
+    y = y0 + h[:, None, None] * acc
+    q = y[..., 6:10]
+    y[..., 6:10] = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return y
+
+
+@njit(**JIT)
+def fused_error_norm(h, y0, y1, k0, S, k1, rtol, atol):
+    """``error_norm`` of one sample: ``S[i]`` holds the stage derivatives after ``k0``."""
+    n = 0.0
+    for b in range(y0.shape[0]):
+        for c in range(13):
+            err = _E[0] * k0[b, c]
+            for i in range(1, 6):
+                if _E[i] != 0.0:
+                    err += _E[i] * S[i][b, c]
+            err += _E[6] * k1[b, c]
+            r = abs(h * err) / (atol + rtol * max(abs(y0[b, c]), abs(y1[b, c])))
+            if not r <= n:        # a nan counts as the largest
+                n = r
+    return n if math.isfinite(n) else math.inf
+
+
+@njit(**JIT)
+def fused_next_step(h, proposed, norm, rejected):
+    """``next_step`` of one sample."""
+    if norm < 1.0:
+        grow = MAX_FACTOR if norm == 0.0 else min(MAX_FACTOR, SAFETY * norm ** EXPONENT)
+        if rejected:
+            grow = min(1.0, grow)
+        return max(h * grow, proposed) if grow >= 1.0 else h * grow
+    return h * max(MIN_FACTOR, SAFETY * (norm if math.isfinite(norm) else 1e300) ** EXPONENT)
+
+
+@njit(**JIT)
+def fused_dense(y0, h, k0, S, k1, theta, out):
+    """``dense`` of one sample into ``out (N, 13)``."""
+    for b in range(y0.shape[0]):
+        for c in range(13):
+            acc = 0.0
+            for j in range(7):
+                r = _P[j]
+                if r[0] != 0.0 or r[1] != 0.0 or r[2] != 0.0 or r[3] != 0.0:
+                    k = k0[b, c] if j == 0 else (k1[b, c] if j == 6 else S[j][b, c])
+                    acc += (((r[3] * theta + r[2]) * theta + r[1]) * theta + r[0]) * theta * k
+            out[b, c] = y0[b, c] + h * acc
+        q = math.sqrt(out[b, 6] ** 2 + out[b, 7] ** 2 + out[b, 8] ** 2 + out[b, 9] ** 2)
+        for c in range(6, 10):
+            out[b, c] /= q

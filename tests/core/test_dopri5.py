@@ -1,0 +1,217 @@
+"""dopri5 (SPEC 14): the tableau, the controller against scipy's RK45, the clearance minimum between
+step ends, accuracy against an independent solver, and the two engines' step sequences.
+
+References and tolerances:
+- the tableau's order conditions are exact rational identities, met to rounding (1e-15);
+- scipy's ``RK45`` with its norm set to the largest component (SPEC 14's norm) takes the steps our
+  controller must take: on a torque-free flight (no events, so nothing but the controller sets the
+  steps) the step counts are equal and the end states agree to 1e-9 of their scale, while a step
+  sequence off by one step moves them by the tolerance itself (1e-6 here);
+- a flyby of two spinning bodies has a closed-form clearance; its minimum falls inside a step, and
+  the dense-output search must find it to the integration's accuracy (1e-7 m at rtol 1e-8), where
+  rk4 reading step ends misses it by 7.7e-6 m at the same dt;
+- against scipy's DOP853 at rtol 1e-12 (``bench/engine.py``'s event-by-event driver), dopri5 at rtol
+  1e-10 gives the stage_skirt kick-off's separation velocity and tip-off rate to 1e-8.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.integrate._ivp.rk as scipy_rk
+from scipy.integrate import solve_ivp
+from scipy.optimize import minimize_scalar
+
+from core import closest, control
+from core.dynamics import Mode, rhs
+from core.simulate import simulate
+from core.tableau import DOPRI5
+from jettison import examples
+from scenario.compile import compile_scenario
+from scenario.problems import ScenarioError
+from scenario.validation import load, validate
+from tests.helpers import two_bodies
+
+ENGINES = ("numpy", "numba")
+
+
+def test_tableau_order_conditions():
+    """Fifth order for b, fourth for the embedded weights b - e, and a dense output that ends on y1."""
+    c, a, b = np.array(DOPRI5.c + (1.0,)), np.zeros((7, 7)), np.array(DOPRI5.b + (0.0,))
+    a[:6, :6] = DOPRI5.a
+    a[6, :6] = DOPRI5.b                       # first same as last: stage 7 is the end
+    np.testing.assert_allclose(a.sum(axis=1), c, atol=1e-15)
+    conditions = [(lambda w: w.sum(), 1.0), (lambda w: w @ c, 1 / 2), (lambda w: w @ c**2, 1 / 3),
+                  (lambda w: w @ (a @ c), 1 / 6), (lambda w: w @ c**3, 1 / 4), (lambda w: w @ (c * (a @ c)), 1 / 8),
+                  (lambda w: w @ (a @ c**2), 1 / 12), (lambda w: w @ (a @ a @ c), 1 / 24)]
+    fifth = [(lambda w: w @ c**4, 1 / 5), (lambda w: w @ (c**2 * (a @ c)), 1 / 10), (lambda w: w @ (a @ c**3), 1 / 20),
+             (lambda w: w @ (a @ a @ a @ c), 1 / 120), (lambda w: w @ ((a @ c) ** 2), 1 / 20)]
+    embedded = b - np.array(DOPRI5.e)
+    for f, value in conditions:
+        assert f(b) == pytest.approx(value, abs=1e-15)
+        assert f(embedded) == pytest.approx(value, abs=1e-15)
+    for f, value in fifth:
+        assert f(b) == pytest.approx(value, abs=1e-15)
+    assert abs(embedded @ c**4 - 1 / 5) > 1e-4      # the estimate is of order 4 only
+    np.testing.assert_allclose(np.array(DOPRI5.dense).sum(axis=1), b, atol=1e-15)
+
+
+def test_kernel_forms_of_the_controller_and_dense_output_match_the_numpy_forms():
+    """Term by term on random states: the error norm, the next step and the dense output."""
+    rng = np.random.default_rng(3)
+    B, N = 5, 3
+    y0, y1, k1 = rng.normal(size=(3, B, N, 13))
+    ks = list(rng.normal(size=(6, B, N, 13)))
+    h, theta = rng.uniform(1e-4, 1e-1, B), rng.uniform(0.0, 1.0, B)
+    norm = control.error_norm(h, y0, y1, ks, k1, 1e-6, 1e-9)
+    dense = control.dense(y0, h, ks, k1, theta)
+    for i in range(B):
+        S = np.stack([np.zeros((N, 13))] + [k[i] for k in ks[1:]])
+        assert control.fused_error_norm(h[i], y0[i], y1[i], ks[0][i], S, k1[i], 1e-6, 1e-9) == pytest.approx(
+            norm[i], rel=1e-14)
+        out = np.zeros((N, 13))
+        control.fused_dense(y0[i], h[i], ks[0][i], S, k1[i], theta[i], out)
+        np.testing.assert_allclose(out, dense[i], rtol=1e-13, atol=1e-15)
+    for n, rejected in [(0.0, False), (0.3, False), (0.3, True), (1.7, False), (np.inf, True)]:
+        ours = control.next_step(np.array([0.01]), np.array([0.02]), np.array([n]), np.array([rejected]))[0]
+        assert control.fused_next_step(0.01, 0.02, n, rejected) == pytest.approx(ours, rel=1e-15)
+    # a shortened step that could grow keeps the proposal it interrupted; one that must shrink does
+    assert control.next_step(np.array([0.01]), np.array([0.5]), np.array([0.01]), np.array([False]))[0] == 0.5
+    assert control.next_step(np.array([0.01]), np.array([0.5]), np.array([2.0]), np.array([False]))[0] < 0.01
+
+
+def free_flight(rtol: float) -> dict:
+    doc = two_bodies([], [], t_end=4.0, dt=0.5, history_every=100)
+    doc["bodies"][1]["inertia"] = [150.0, 300.0, 350.0, 20.0, -10.0, 5.0]     # a tumbling, not a spinning, body
+    doc["stack"] = {"position": [0, 0, 0], "velocity": [0, 0, 0], "attitude": {"quaternion": [1, 0, 0, 0]},
+                    "angular_velocity": [0.3, -0.5, 0.8]}
+    doc["environment"] = {"gravity": {"model": "none"}}
+    doc["simulation"].update(integrator="dopri5", rtol=rtol, atol=rtol * 1e-3)
+    return doc
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-9])
+def test_the_controller_takes_scipys_rk45_steps(monkeypatch, rtol):
+    model, params = compile_scenario(validate(free_flight(rtol)))
+    results = {e: simulate(model, params, engine=e) for e in ENGINES}
+    from core.bodies import initial_state
+    y0 = initial_state(params["body_cg"], np.zeros((1, 3)), np.zeros((1, 3)), params["stack_quaternion"],
+                       params["stack_rate"])[0]
+    mode = Mode(np.zeros((1, 0), bool), np.zeros((1, 0), bool), np.zeros((1, 0), bool), np.zeros((1, 0), bool),
+                np.full((1, 0), np.inf), np.zeros((1, 0), bool), params["stack_position"].copy(), np.zeros((1, 2), bool))
+
+    def f(t, y):
+        return rhs(np.array([t]), y.reshape(1, 2, 13), mode, model, params, want_aux=False)[0].ravel()
+
+    monkeypatch.setattr(scipy_rk, "norm", lambda x: np.abs(x).max())
+    sol = solve_ivp(f, (0.0, model.t_end), y0.ravel(), method="RK45", rtol=rtol, atol=rtol * 1e-3,
+                    first_step=model.t_end, max_step=model.history_dt)
+    end = sol.y[:, -1].reshape(2, 13)
+    for engine, res in results.items():
+        assert res.steps[0] == len(sol.t) - 1, engine
+        # the engines' frame: positions relative to the stack's initial motion (zero here)
+        np.testing.assert_allclose(res.y_end[0][:, 3:6], end[:, 3:6], rtol=0, atol=1e-9 * np.abs(end[:, 3:6]).max())
+        np.testing.assert_allclose(res.y_end[0][:, 10:13], end[:, 10:13], rtol=0, atol=1e-9)
+    assert len(sol.t) > 6       # the controller, not the largest step, set the steps
+
+
+W = 1.0     # rad/s about z, a principal axis of both bodies: steady spin, straight cg lines
+CENTRES = [[-0.39, -1.4, 0.27], [0.32, 1.22, -0.05]]
+CG = [[-1.0, 0.0, 0.0], [1.2, 0.1, -0.05]]
+
+
+def flyby(integrator: str, dt: float) -> dict:
+    doc = two_bodies([], [], t_end=3.0, dt=dt, history_every=1000)
+    doc["stack"] = {"position": [0, 0, 0], "velocity": [0, 0, 0], "attitude": {"quaternion": [1, 0, 0, 0]},
+                    "angular_velocity": [0, 0, W]}
+    for body, centre, radius in zip(doc["bodies"], CENTRES, (0.3, 0.2), strict=True):
+        body["geometry"] = [{"name": "s", "type": "sphere", "center": centre, "radius": radius}]
+    doc["clearance"] = [{"name": "gap", "between": ["a.s", "b.s"]}]
+    doc["environment"] = {"gravity": {"model": "none"}}
+    doc["simulation"]["integrator"] = integrator
+    return doc
+
+
+def flyby_clearance(t: float) -> float:
+    """Closed form: each cg moves at w x r from its stack position, each body spins at w about z."""
+    c, s = np.cos(W * t), np.sin(W * t)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    omega = np.array([0.0, 0.0, W])
+    pts = [np.array(g) + np.cross(omega, g) * t + Rz @ (np.array(x) - g) for g, x in zip(CG, CENTRES, strict=True)]
+    return float(np.linalg.norm(pts[1] - pts[0]) - 0.5)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_clearance_minimum_inside_a_step_is_found(engine):
+    ref = minimize_scalar(flyby_clearance, bracket=(1.5, 1.8, 2.1), tol=1e-12)
+    assert 1.7 < ref.x < 1.9
+    res = simulate(*compile_scenario(validate(flyby("dopri5", 0.1))), engine=engine)
+    assert res.steps[0] < 30        # long free-flight steps: the minimum is inside one
+    assert res.clearance_min[0, 0] == pytest.approx(ref.fun, abs=1e-7)
+    assert res.clearance_min_time[0, 0] == pytest.approx(ref.x, abs=1e-5)
+    # rk4 at a tenth of that step reads its step ends only, and is 7.7e-6 m off
+    coarse = simulate(*compile_scenario(validate(flyby("rk4", 0.01))), engine=engine)
+    assert coarse.clearance_min[0, 0] - ref.fun > 1e-6
+
+
+def test_the_search_keeps_the_lowest_of_several_local_minima():
+    """A clearance with two dips in one step (a min over rows): the grid finds the deeper."""
+    f = lambda th: np.minimum(0.3 + (th - 0.15) ** 2, 0.1 + 4.0 * (th - 0.7) ** 2)   # noqa: E731
+    at = lambda rows, th: f(th)[:, None]                                                 # noqa: E731
+    one = np.ones(1)
+    best, where = closest.between(at, f(0 * one)[:, None], f(one)[:, None], one, np.ones((1, 1), bool), 1e-12 * one)
+    assert best[0, 0] == pytest.approx(0.1, abs=1e-12)
+    assert where[0, 0] == pytest.approx(0.7, abs=1e-6)
+
+
+def test_dopri5_against_dop853_on_the_kickoff():
+    from bench.engine import metrics, solve_ivp_run
+    sc = load(examples.path("stage_skirt.yaml"))
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["simulation"].update(integrator="dopri5", rtol=1e-10, atol=1e-12, dt=0.05)
+    model, params = compile_scenario(validate(doc))
+    ref_model, ref_params = compile_scenario(sc)
+    ref = solve_ivp_run(ref_model, ref_params, 1e-12)
+    v_ref, q_ref = metrics(ref_model, ref_params, ref)
+    for engine in ENGINES:
+        res = simulate(model, params, engine=engine)
+        v, _ = metrics(model, params, res.y_end)
+        assert res.separation_velocity_end[0, 0] == pytest.approx(v_ref[0], abs=1e-8)
+        assert res.y_end[0, 1, 11] == pytest.approx(q_ref[0], abs=1e-8)
+        assert res.steps[0] < 100      # rk4 takes 349 steps of 1 ms to 1.2e-11 (bench/engine.py)
+
+
+@pytest.mark.parametrize("name", ["stage_skirt", "lea_pusher", "payload_kickoff", "lea_hypersonic"])
+def test_both_engines_take_the_same_dopri5_steps(name):
+    """Same step counts and results to rounding. Where the right-hand side has kinks that are not
+    events (lea_hypersonic's aero tables and atmosphere layers, inside steps), the error estimate
+    jumps there, and the two engines' rounding (their aero in other orders) can tip one accept or
+    reject the other way: from then on the engines agree to the tolerance, not to rounding
+    (1.4e-7 relative was seen at rtol 1e-8, one step apart in 77)."""
+    from tests.core.test_fused import both
+    sc = load(examples.path(f"{name}.yaml"))
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["simulation"].update(integrator="dopri5", dt=20 * doc["simulation"]["dt"],
+                             t_end=min(doc["simulation"]["t_end"], 1.5))
+    if name == "payload_kickoff":
+        doc["joints"][0]["release"] = {"at": 0.5}
+    model, params = compile_scenario(validate(doc), None, 4)
+    fast, ref = both(model, params)
+    kinked = model.aero is not None and doc["environment"].get("atmosphere") is not None
+    if kinked:
+        assert np.abs(fast.steps - ref.steps).max() <= 2
+    else:
+        np.testing.assert_array_equal(fast.steps, ref.steps)
+    tol = 1e-9 if not kinked else 100.0 * model.rtol
+    for field in ("y_end", "clearance_min", "joint_force_max", "joint_release_time", "separation_velocity_end"):
+        np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), rtol=tol, atol=tol, err_msg=field)
+    # a minimum inside a step is flat: its time is set to the square root of rounding
+    np.testing.assert_allclose(fast.clearance_min_time, ref.clearance_min_time, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("field, value", [("rtol", 0.0), ("rtol", 1e-16), ("atol", -1.0), ("integrator", "rk45")])
+def test_bad_tolerances_are_refused_by_name(field, value):
+    doc = free_flight(1e-8)
+    doc["simulation"][field] = value
+    with pytest.raises(ScenarioError, match=f"simulation.{field}"):
+        validate(doc)
