@@ -52,19 +52,40 @@ def next_step(h: np.ndarray, proposed: np.ndarray, norm: np.ndarray, rejected: n
     return np.where(norm < 1.0, accepted, h * shrink)
 
 
+def weights(theta: np.ndarray) -> list[np.ndarray]:
+    """The dense output's weights of the 7 derivatives, each ``(B,)``, at fractions ``theta (B,)``."""
+    return [(((row[3] * theta + row[2]) * theta + row[1]) * theta + row[0]) * theta for row in _P]
+
+
 def dense(y0: np.ndarray, h: np.ndarray, ks: list[np.ndarray], k1: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """``(B, N, 13)`` state at ``t0 + theta h`` (``theta (B,)`` in [0, 1]) on the continuous extension of
     the steps; quaternions normalised."""
-    x = theta[:, None, None]
-    acc = np.zeros_like(y0)
-    for row, k in zip(_P, ks + [k1], strict=True):
-        w = ((row[3] * x + row[2]) * x + row[1]) * x + row[0]
-        if any(row):
-            acc = acc + (w * x) * k
-    y = y0 + h[:, None, None] * acc
+    y = y0 + h[:, None, None] * _combine(weights(theta), ks + [k1])
     q = y[..., 6:10]
     y[..., 6:10] = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return y
+
+
+def dense_increment(h: np.ndarray, qs: list[np.ndarray], q1: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``(B, Q)`` increments of the quadratures over ``[t0, t0 + theta h]`` on the same extension, from
+    their stage rates ``qs`` (s of ``(B, Q)``) and the end rate ``q1``."""
+    return h[:, None] * _combine(weights(theta), qs + [q1])
+
+
+def _combine(w: list[np.ndarray], ks: list[np.ndarray]) -> np.ndarray:
+    acc = np.zeros_like(ks[0])
+    shape = (-1,) + (1,) * (ks[0].ndim - 1)
+    for row, wj, k in zip(_P, w, ks, strict=True):
+        if any(row):
+            acc = acc + wj.reshape(shape) * k
+    return acc
+
+
+@njit(**JIT)
+def fused_weight(j, theta):
+    """``weights``' entry j at ``theta``."""
+    r = _P[j]
+    return (((r[3] * theta + r[2]) * theta + r[1]) * theta + r[0]) * theta
 
 
 @njit(**JIT)
@@ -105,8 +126,20 @@ def fused_dense(y0, h, k0, S, k1, theta, out):
                 r = _P[j]
                 if r[0] != 0.0 or r[1] != 0.0 or r[2] != 0.0 or r[3] != 0.0:
                     k = k0[b, c] if j == 0 else (k1[b, c] if j == 6 else S[j][b, c])
-                    acc += (((r[3] * theta + r[2]) * theta + r[1]) * theta + r[0]) * theta * k
+                    acc += fused_weight(j, theta) * k
             out[b, c] = y0[b, c] + h * acc
         q = math.sqrt(out[b, 6] ** 2 + out[b, 7] ** 2 + out[b, 8] ** 2 + out[b, 9] ** 2)
         for c in range(6, 10):
             out[b, c] /= q
+
+
+@njit(**JIT)
+def fused_dense_increment(h, qs, theta, i):
+    """``dense_increment`` of quadrature i of one sample; ``qs (7, Q)`` holds its stage rates, the end's
+    last."""
+    acc = 0.0
+    for j in range(7):
+        r = _P[j]
+        if r[0] != 0.0 or r[1] != 0.0 or r[2] != 0.0 or r[3] != 0.0:
+            acc += fused_weight(j, theta) * qs[j, i]
+    return h * acc

@@ -24,14 +24,15 @@ Rhs = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 def step(f: Rhs, t: np.ndarray, y: np.ndarray, h: np.ndarray, k1: np.ndarray, q1: np.ndarray,
          tableau: Tableau = RK4) -> tuple[np.ndarray, np.ndarray]:
     """One step of sizes ``h (B,)`` from ``(t, y)``: the new states and the quadratures' increments."""
-    y1, dq, _ = stages(f, t, y, h, k1, q1, tableau)
+    y1, dq, _, _ = stages(f, t, y, h, k1, q1, tableau)
     return y1, dq
 
 
 def stages(f: Rhs, t: np.ndarray, y: np.ndarray, h: np.ndarray, k1: np.ndarray, q1: np.ndarray,
-           tableau: Tableau = RK4) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    """``step``, and the stage derivatives (s of ``(B, N, 13)``, ``k1`` first) that an embedded
-    pair's error estimate and dense output read (``core.control``)."""
+           tableau: Tableau = RK4) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
+    """``step``, and the stage derivatives (s of ``(B, N, 13)``, ``k1`` first) and quadrature rates
+    (s of ``(B, Q)``, ``q1`` first) that an embedded pair's error estimate and dense output read
+    (``core.control``)."""
     hb = h[:, None, None]
     ks, qs = [k1], [q1]
     for i in range(1, len(tableau.c)):
@@ -49,4 +50,4 @@ def stages(f: Rhs, t: np.ndarray, y: np.ndarray, h: np.ndarray, k1: np.ndarray, 
     y1 = y + hb * acc
     q = y1[..., QUAT]
     y1[..., QUAT] = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return y1, h[:, None] * qacc, ks
+    return y1, h[:, None] * qacc, ks, qs

@@ -272,7 +272,7 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         nxt = _next_times(run, idx, t0, mode, p)
         t1 = np.where(np.abs(t1 - nxt) <= run.tol, nxt, t1)
         f = run.f(mode, p)
-        y1, dq, ks = integrator.stages(f, t0, y0, h, k0, q0, run.tableau)
+        y1, dq, ks, qs = integrator.stages(f, t0, y0, h, k0, q0, run.tableau)
         k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
         accepted = _control(run, idx, t0, y0, y1, h, h0, ks, k1) if run.adaptive else np.ones(len(idx), bool)
         k_end = k1
@@ -281,7 +281,7 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         if crossed.any():
             c = np.flatnonzero(crossed)
             y1, k1, aux1, ev1, t1, dq = _locate(run, c, (t0, y0, k0, q0, ev0, h), sign0, live, mode, p,
-                                                (y1, k1, aux1, ev1, t1, dq))
+                                                (y1, k1, aux1, ev1, t1, dq), (ks, qs))
         fired = live & (sign0 * ev1 < 0.0)
         bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2))) & accepted
         for i in np.flatnonzero(bad):
@@ -354,17 +354,27 @@ def _next_times(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
     return events.next_scheduled(t, mode, p, run.tol, [run.next_hist[idx], np.full(len(t), run.model.t_end)])
 
 
-def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
+def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end, stages):
     """Cut the steps of samples ``c`` at the first root of their live event columns.
 
     Illinois-modified regula falsi on ``phi(theta) = min_e sign0_e * ev_e(t0 + theta h)``; the
     step ends just past the root (the ``hi`` end of the bracket), where the fired columns are
-    the live columns that have turned negative (``core.events.live`` gives the convention).
+    the live columns that have turned negative (``core.events.live`` gives the convention). The
+    trial states are shorter steps of the same method from the step's start with rk4. With dopri5
+    they are the step's dense output (``stages``: the step's stage derivatives and rates), one
+    evaluation a trial instead of six, and the step is then retaken from its start to the
+    bracket's end: the cut state is a fifth-order step's, not the fourth-order extension's (ten
+    times less accurate: the kick-off's separation velocity was 1.6e-5 off at rtol 1e-6). Its
+    columns decide what fires; a column the retaken step leaves a rounding short of its root fires
+    at the start of the next step.
     """
     t0, y0, k0, q0, ev0, h = (a[c] for a in start)
     y1, k1, aux1, ev1, t1, dq = end
     pc, mc = p.take(c), mode.take(c)
     s0, lv = sign0[c], live[c]
+    if run.adaptive:
+        ks, qs = ([x[c] for x in group] for group in stages)
+        k_end, q_end = k1[c], aux1.power[c]
 
     def phi(ev):
         return np.where(lv, s0 * ev, np.inf).min(axis=1)
@@ -381,7 +391,10 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
         width = hi - lo
         theta = np.clip(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width, hi - 1e-3 * width)
         hh = theta * h
-        yt, dqt = integrator.step(f, t0, y0, hh, k0, q0, run.tableau)
+        if run.adaptive:
+            yt, dqt = control.dense(y0, h, ks, k_end, theta), control.dense_increment(h, qs, q_end, theta)
+        else:
+            yt, dqt = integrator.step(f, t0, y0, hh, k0, q0, run.tableau)
         tt = t0 + hh
         kt, auxt, evt = run.end_eval(tt, yt, mc, pc)
         ft = phi(evt)
@@ -394,12 +407,30 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end):
         lo, f_lo = np.where(pos, theta, lo), np.where(pos, ft, f_lo)
         side = np.where(neg, -1, np.where(pos, 1, side))
         best = _merge(best, neg, (yt, kt, auxt, evt, tt, dqt))
+    if run.adaptive:
+        cut = hi < 1.0
+        if cut.any():
+            pcut, mcut = pc.take(np.flatnonzero(cut)), mc.take(np.flatnonzero(cut))
+            tt = t0[cut] + hi[cut] * h[cut]
+            yt, dqt = integrator.step(run.f(mcut, pcut), t0[cut], y0[cut], hi[cut] * h[cut], k0[cut], q0[cut],
+                                      run.tableau)
+            kt, auxt, evt = run.end_eval(tt, yt, mcut, pcut)
+            best = _merge(best, cut, tuple(_spread(x, cut) for x in (yt, kt, auxt, evt, tt, dqt)))
     y1, k1, ev1, t1, dq = y1.copy(), k1.copy(), ev1.copy(), t1.copy(), dq.copy()
     yb, kb, auxb, evb, tb, dqb = best
     y1[c], k1[c], ev1[c], t1[c], dq[c] = yb, kb, evb, tb, dqb
     mask = np.zeros(len(t1), bool)
     mask[c] = True
     return y1, k1, _put_aux(aux1, mask, auxb), ev1, t1, dq
+
+
+def _spread(x, mask: np.ndarray):
+    """Rows of ``x`` (one per True of ``mask``) placed at the True rows of a ``len(mask)`` array."""
+    if isinstance(x, Aux):
+        return Aux(*(_spread(a, mask) for a in x))
+    out = np.zeros((len(mask),) + x.shape[1:], x.dtype)
+    out[mask] = x
+    return out
 
 
 def _take_aux(aux: Aux, sel) -> Aux:

@@ -32,7 +32,7 @@ from core.bushings import (
 )
 from core.clearance import MIN_TIME_TIE
 from core.closest import GRID, RATE_STEP, fused_between
-from core.control import MIN_STEP, ULPS, fused_error_norm, fused_next_step
+from core.control import MIN_STEP, ULPS, fused_dense, fused_dense_increment, fused_error_norm, fused_next_step
 from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
 from core.fused import constraints, distance, forces, kin
 from core.fused.cache import njit
@@ -165,15 +165,17 @@ def _stage(k1, S, j):
 
 
 @njit(**JIT)
-def step(tab, t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
-    """``core.integrator.step`` for one sample on the tableau ``tab`` (``_RK4``, ``_DOPRI5``); ``S (s, N, 13)``
-    holds the stage state (``S[0]``) and the stage derivatives after k1 (``S[i]``, stage i). ``q1`` is
-    k1's aux (its ``(P, |P|)``); returns (solver ok, the increments of the two quadratures)."""
+def step(tab, t, y, h, k1, q1, p, st, w, m, scratch, S, y1, qs):
+    """``core.integrator.stages`` for one sample on the tableau ``tab`` (``_RK4``, ``_DOPRI5``);
+    ``S (s, N, 13)`` holds the stage state (``S[0]``) and the stage derivatives after k1 (``S[i]``,
+    stage i), ``qs (s + 1, 2)`` the stage rates of the two quadratures. ``q1`` is k1's aux (its
+    ``(P, |P|)``); returns (solver ok, the increments of the two quadratures)."""
     C, A, B = tab
     s = len(C)
     N = y.shape[0]
     ys = S[0]
     ok = True
+    qs[0, 0], qs[0, 1] = q1[st[A_POW]], q1[st[A_POW] + 1]
     q0, qa = B[0] * q1[st[A_POW]], B[0] * q1[st[A_POW] + 1]
     for i in range(1, s):
         first = True
@@ -182,6 +184,7 @@ def step(tab, t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
                 _axpy(ys, y if first else ys, A[i][j] * h, _stage(k1, S, j))
                 first = False
         ok &= forces.rhs(t + C[i] * h, ys, S[i], p, st, w, m, scratch)
+        qs[i, 0], qs[i, 1] = scratch[st[A_POW]], scratch[st[A_POW] + 1]
         q0 += B[i] * scratch[st[A_POW]]
         qa += B[i] * scratch[st[A_POW] + 1]
     for n in range(N):
@@ -197,11 +200,11 @@ def step(tab, t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
 
 
 @njit(**JIT)
-def take_step(adaptive, t, y, h, k1, q1, p, st, w, m, scratch, S, y1):
+def take_step(adaptive, t, y, h, k1, q1, p, st, w, m, scratch, S, y1, qs):
     """``step`` on the run's tableau."""
     if adaptive:
-        return step(_DOPRI5, t, y, h, k1, q1, p, st, w, m, scratch, S, y1)
-    return step(_RK4, t, y, h, k1, q1, p, st, w, m, scratch, S, y1)
+        return step(_DOPRI5, t, y, h, k1, q1, p, st, w, m, scratch, S, y1, qs)
+    return step(_RK4, t, y, h, k1, q1, p, st, w, m, scratch, S, y1, qs)
 
 
 @njit(**JIT)
@@ -430,12 +433,15 @@ def _finite(a):
 
 
 @njit(**JIT)
-def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live):
+def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live, dense):
     """Cut the step at the first root of the live columns (``core.simulate._locate``).
 
     ``T (4, N, 13)`` holds y1, k1 (the step's end, replaced by the state just past the root) and
     the trial yt, kt; ``S`` the trials' stages (not the step's: the dense output reads those);
     ``a0`` is the aux of the step's start, ``dq`` the quadratures' increments of the full step.
+    With dopri5 the trials are the step's dense output: ``dense`` is (its stages ``S``, its end
+    derivative, its stage rates ``qs``, the trials' rates), one evaluation a trial; then the step
+    is retaken to the bracket's end (``core.simulate._locate``).
     Returns (end time, solver ok, the increments of the step as cut).
     """
     y1, k1, yt, kt = T[0], T[1], T[2], T[3]
@@ -449,8 +455,13 @@ def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1
             break
         width = hi - lo
         theta = min(max(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width), hi - 1e-3 * width)
-        ok_t, dq0, dqa = take_step(adaptive, t0, y0, theta * h, k0, a0, p, st, w, m, at, S, yt)
-        ok &= ok_t
+        if adaptive:
+            S_step, k_end, qs, _ = dense
+            fused_dense(y0, h, k0, S_step, k_end, theta, yt)
+            dq0, dqa = fused_dense_increment(h, qs, theta, 0), fused_dense_increment(h, qs, theta, 1)
+        else:
+            ok_t, dq0, dqa = take_step(adaptive, t0, y0, theta * h, k0, a0, p, st, w, m, at, S, yt, dense[3])
+            ok &= ok_t
         tt = t0 + theta * h
         ok &= end_eval(tt, yt, kt, p, st, w, m, at, evt)
         ft = _phi(evt, sign0, live)
@@ -467,6 +478,12 @@ def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1
             if side == 1:
                 f_hi *= 0.5
             lo, f_lo, side = theta, ft, 1
+    if adaptive and hi < 1.0:
+        ok_t, dq0, dqa = take_step(adaptive, t0, y0, hi * h, k0, a0, p, st, w, m, at, S, y1, dense[3])
+        ok &= ok_t
+        t1 = t0 + hi * h
+        ok &= end_eval(t1, y1, k1, p, st, w, m, a1, ev1)
+        dq = (dq0, dqa)
     return t1, ok, dq
 
 
@@ -502,14 +519,15 @@ def clearance_rate(y, k, p, st, w, cl, yd, clt, rate):
 
 
 @njit(**JIT)
-def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist):
+def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
     """Integrate sample b (parameter row ``p``) from ``out.y[b]`` to t_end; DONE or DEFER.
 
     ``A (3, n_a)``: aux of the current state, the step's end and the trials; ``E (3, n_ev)``:
     their event columns; ``Y (22, N, 13)``: y, k, the stage buffers of ``step`` (6) and ``locate``
     (4 + 6), the dense state, the step's end derivative and its start (y, k); ``C (4, P)``: the
     clearances at the step's start, trial clearances and the clearance rates at the step's ends;
-    ``g (GRID + 2,)`` scratch of ``core.closest``.
+    ``g (GRID + 2,)`` scratch of ``core.closest``; ``Q (2, 7, 2)`` the step's and the trials' stage
+    rates of the quadratures.
     """
     a, a1, at = A[0], A[1], A[2]
     ev, ev1, evt = E[0], E[1], E[2]
@@ -547,7 +565,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist):
             h0 = min(h0, h_next)
         h = min(h0, nxt - t)
         t1 = nxt if abs(t + h - nxt) <= tol else t + h
-        ok_s, dq0, dqa = take_step(adaptive, t, y, h, k, a, p, st, w, m, at, S, y1)
+        ok_s, dq0, dqa = take_step(adaptive, t, y, h, k, a, p, st, w, m, at, S, y1, Q[0])
         ok &= ok_s
         dq = (dq0, dqa)
         ok &= end_eval(t1, y1, k1, p, st, w, m, a1, ev1)
@@ -559,8 +577,9 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist):
                 if h_next < max(MIN_STEP * dt, ULPS * abs(t)):
                     ok = False      # the numpy path reports it
                 continue
+            _copy2(k_end, k1)
+            Q[0, 6, 0], Q[0, 6, 1] = a1[st[A_POW]], a1[st[A_POW] + 1]
             if between:
-                _copy2(k_end, k1)
                 _copy2(y_start, y)
                 _copy2(k_start, k)
                 _copy(cl_start, cl)
@@ -576,7 +595,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist):
             crossed |= live[e] and s0 * ev1[e] < 0.0
         if crossed:
             t1, ok_root, dq = locate(adaptive, t, y, k, a, ev, h, dq, p, st, w, m, S2, T, ev1, evt, a1, at, sign0,
-                                     live)
+                                     live, (S, k_end, Q[0], Q[1]))
             ok &= ok_root
         if not (ok and _finite(y1) and _finite(k1)):
             ok = False
@@ -626,7 +645,7 @@ def run(idx, P, st, w, out, hist):
     Y = np.zeros((22, N, 13))
     fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
-    C, g = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2)
+    C, g, Q = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2), np.zeros((2, 7, 2))
     for i in range(idx.shape[0]):
         b = idx[i]
-        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, hist)
+        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist)

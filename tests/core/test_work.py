@@ -106,7 +106,8 @@ misalignment_st = st.fixed_dictionaries({
 def test_kickoff_energy_is_the_springs_work(springs, release, dt, history_every, cg, rtol):
     """Random free-space kick-offs, both engines, rk4 or dopri5: the closed-form work, and the
     engine's own balance."""
-    doc = with_rtol(kickoff(springs, release, dt, history_every, [1.2, cg[0], cg[1]], 0.25), rtol)
+    # 0.5 s: the weakest spring drawn (300 N, no stiffness, 8 cm) ends its stroke at 0.39 s
+    doc = with_rtol(kickoff(springs, release, dt, history_every, [1.2, cg[0], cg[1]], 0.5), rtol)
     bound = 1e-6 if rtol is None else max(1e-6, 100.0 * rtol)
     work = spring_work(springs)
     for engine in ENGINES:
