@@ -1,9 +1,10 @@
 """Campaign layer overhead: `jettison run` on local dask workers against the core in one process.
 
     python bench/campaign.py [--samples 100000] [--small 10000] [--chunk-size 1024] [--workers 2]
-                             [--rare-runs 20] [--only-rare]
+                             [--rare-runs 20] [--only-rare] [--integrator dopri5 [--rtol 1e-8]]
 
-Scenario: examples/stage_skirt.yaml with its dispersions. In one run it measures
+Scenario: examples/stage_skirt.yaml with its dispersions (rk4 at its 1 ms, or dopri5 at ``rtol``
+with dt 0.05 s, the largest step while anything acts). In one run it measures
 
 1. the core: ``simulate`` on one dispersed batch of ``chunk-size`` samples (parameters compiled
    beforehand), samples per second, in this process alone and in ``workers`` processes at once
@@ -67,20 +68,27 @@ def core_rate(sc, batch: int) -> float:
     return batch / (time.perf_counter() - t)
 
 
-def _core_at(start: float, batch: int) -> float:
-    base = load(examples.path("stage_skirt.yaml"))
+def scenario(simulation: dict):
+    """examples/stage_skirt.yaml with ``simulation`` settings over its own."""
+    from scenario.validation import validate
+    doc = load(examples.path("stage_skirt.yaml")).model_dump(mode="json", exclude_none=True)
+    return validate({**doc, "simulation": {**doc["simulation"], **simulation}})
+
+
+def _core_at(start: float, batch: int, simulation: dict) -> float:
+    base = scenario(simulation)
     core_rate(base, 64)
     time.sleep(max(0.0, start - time.time()))
     return max(core_rate(base, batch) for _ in range(2))
 
 
-def core_rate_all_cores(batch: int, processes: int) -> float:
+def core_rate_all_cores(batch: int, processes: int, simulation: dict) -> float:
     """Mean of ``processes`` processes' kernel rates, measured at the same time."""
     import concurrent.futures as cf
     import multiprocessing as mp
     with cf.ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn")) as pool:
         start = time.time() + 15.0          # all imported and warm by then
-        rates = list(pool.map(_core_at, [start] * processes, [batch] * processes))
+        rates = list(pool.map(_core_at, [start] * processes, [batch] * processes, [simulation] * processes))
     return float(np.mean(rates))
 
 
@@ -131,14 +139,18 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--rare-runs", type=int, default=20)
     ap.add_argument("--only-rare", action="store_true", help="only part 3, the rare-event comparison")
+    ap.add_argument("--integrator", choices=("rk4", "dopri5"), default="rk4")
+    ap.add_argument("--rtol", type=float, default=1e-8, help="dopri5's (atol is 1e-3 of it)")
     args = ap.parse_args()
     if args.only_rare:
         return subset_vs_crude(args.rare_runs)
-    base = load(examples.path("stage_skirt.yaml"))
-
+    simulation = {} if args.integrator == "rk4" else {"integrator": "dopri5", "rtol": args.rtol,
+                                                      "atol": 1e-3 * args.rtol, "dt": 0.05}
+    base = scenario(simulation)
+    print(f"stage_skirt, {args.integrator} {simulation}")
     core_rate(base, 64)                               # warm-up: imports, caches
     alone = core_rate(base, args.chunk_size)
-    core = core_rate_all_cores(args.chunk_size, args.workers)
+    core = core_rate_all_cores(args.chunk_size, args.workers, simulation)
     print(f"core, B={args.chunk_size}: {alone:.1f} samples/s in one process alone, {core:.1f} per process"
           f" with {args.workers} at once (the baseline below)")
     rows = []

@@ -1,6 +1,7 @@
 """Engine throughput: samples per second per core, against scipy's solve_ivp one sample at a time.
 
     python bench/engine.py [--sizes 1,1000,10000] [--baseline 3] [--engines numba,numpy]
+                           [--integrators-batch 10000]
 
 Scenario: examples/stage_skirt.yaml (two bodies, weld released at 0.05 s, four kick-off springs,
 2 s). The baseline integrates the same right-hand side one sample at a time with DOP853
@@ -12,9 +13,23 @@ stage's tip-off rate q_end. Peak memory is the process's max RSS after each batc
 examples/lea_hypersonic.yaml runs with its aero tables and without an atmosphere (no aero
 loads), same batch, on each engine: the ratio per step is the cost of the aerodynamics; and
 examples/launcher_separation.yaml with and without its propellant: the cost of variable mass.
+
+Integrators: the dispersed stage_skirt batch on the kernel with rk4 at its 1 ms and with dopri5
+at rtol 1e-6, 1e-8 and 1e-10 (dt 0.05 s, the largest step while anything acts): samples/s, the
+ratio to the baseline, evaluations of the right-hand side per sample (counted on the numpy path,
+20 samples, rejected steps and event trials included), and the nominal's separation velocity and
+clearance minimum against rk4 at dt 1e-5.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# run as a script, this folder would come first on sys.path and bench/campaign.py would shadow
+# the `campaign` package (as in bench/campaign.py)
+if __name__ == "__main__":
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 import argparse
 import resource
@@ -23,6 +38,8 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+import core.simulate as simulate_module
+from campaign.sampling import Design
 from core import events
 from core.bodies import initial_state
 from core.dynamics import Mode, point_separation, rhs
@@ -85,6 +102,7 @@ def main() -> None:
     ap.add_argument("--engines", default="numba,numpy")
     ap.add_argument("--aero-batch", type=int, default=1000, help="batch of the aero on/off comparison")
     ap.add_argument("--propellant-batch", type=int, default=200, help="batch of the variable-mass comparison")
+    ap.add_argument("--integrators-batch", type=int, default=10000, help="batch of the integrator comparison (0: skip)")
     args = ap.parse_args()
     sc = load(examples.path("stage_skirt.yaml"))
     model1, params1 = compile_scenario(sc, batch=1)
@@ -112,9 +130,62 @@ def main() -> None:
             print(f"jettison {engine:5s} B={B:>7}: {rate:9.1f} samples/s ({rate / base_rate:7.1f}x baseline);"
                   f" rel. error v {np.abs(v / v_ref - 1).max():.2e}, q {np.abs(q / q_ref - 1).max():.2e};"
                   f" peak RSS {rss:.0f} MiB")
+    if args.integrators_batch:
+        integrators(sc, args.integrators_batch, base_rate, v_ref[0], q_ref[0])
     for engine in engines:
         aero_cost(args.aero_batch, engine)
         propellant_cost(args.propellant_batch, engine)
+
+
+INTEGRATORS = {"rk4 dt 1 ms": {"integrator": "rk4"},
+               **{f"dopri5 rtol {r:g}": {"integrator": "dopri5", "rtol": r, "atol": 1e-3 * r, "dt": 0.05}
+                  for r in (1e-6, 1e-8, 1e-10)}}
+
+
+def integrators(sc, B: int, base_rate: float, v_ref: float, q_ref: float) -> None:
+    """The kernel's rate, evaluations per sample and error for each integrator (module docstring)."""
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["sampling"]["samples"] = max(B, doc["sampling"]["samples"])
+    drawn = Design.of(validate(doc)).inputs(np.arange(B))
+
+    def variant(sim: dict):
+        return validate({**doc, "simulation": {**doc["simulation"], **sim}})
+
+    fine_model, fine_params = compile_scenario(variant({"integrator": "rk4", "dt": 1e-5}))
+    fine = simulate(fine_model, fine_params, engine="numba")
+    v_fine, cl_fine = fine.separation_velocity_end[0, 0], fine.clearance_min[0, 0]
+    for label, sim in INTEGRATORS.items():
+        one = variant(sim)
+        model, params = compile_scenario(one, drawn, B)
+        simulate(model, params.take(np.arange(1)), engine="numba")     # compile, or load the cache, untimed
+        t0 = time.perf_counter()
+        res = simulate(model, params, engine="numba")
+        rate = B / (time.perf_counter() - t0)
+        calls = evaluations(one, {k: v[:20] for k, v in drawn.items()}, 20)
+        nominal = simulate(*compile_scenario(one), engine="numba")
+        v, q = metrics(*compile_scenario(one), nominal.y_end)
+        print(f"{label:18s} B={B}: {rate:8.0f} samples/s ({rate / base_rate:6.0f}x baseline), {calls:6.0f}"
+              f" evaluations/sample, {res.steps.mean():6.1f} steps; nominal v {abs(v[0] / v_ref - 1):.1e}"
+              f" q {abs(q[0] / q_ref - 1):.1e} rel. to DOP853 1e-13; against rk4 dt 1e-5: v"
+              f" {abs(nominal.separation_velocity_end[0, 0] - v_fine):.1e} m/s, clearance"
+              f" {abs(nominal.clearance_min[0, 0] - cl_fine):.1e} m")
+
+
+def evaluations(sc, drawn: dict, n: int) -> float:
+    """Right-hand-side evaluations per sample of ``n`` samples on the numpy path."""
+    calls = [0]
+    real = simulate_module.rhs
+
+    def counting(t, y, *a, **k):
+        calls[0] += len(y)
+        return real(t, y, *a, **k)
+
+    simulate_module.rhs = counting
+    try:
+        simulate(*compile_scenario(sc, drawn, n), engine="numpy")
+    finally:
+        simulate_module.rhs = real
+    return calls[0] / n
 
 
 def aero_cost(B: int, engine: str) -> None:
