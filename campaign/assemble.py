@@ -24,7 +24,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from campaign import parquet
-from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, describe, ranks, spearman
+from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, describe, ranks, standardised
 from campaign.subset import Estimate
 from scenario.schema import Scenario
 
@@ -135,16 +135,24 @@ def sensitivity(inputs: Path, samples: Path, scope: int | None = None) -> tuple[
     ok = _ok(samples, scope)
     targets = [n for n in pq.read_schema(inputs).names if n != "sample"]
     x = {t: v[ok] for t, v in _columns(inputs, targets)}
-    base = {t: ranks(v) for t, v in x.items()}
+    base = {t: standardised(ranks(v)) for t, v in x.items()}
     rows: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
+    partial: dict[bytes, dict[str, np.ndarray]] = {}   # the inputs' ranks over the finite rows of a metric
     for m, values in _columns(samples, metric_names(samples)):
         y = values[ok]
         keep = np.isfinite(y)
         if keep.sum() < 3:
             rho = np.full(len(targets), np.nan)
         else:
-            ry = ranks(y[keep])
-            rho = np.array([spearman(base[t] if keep.all() else ranks(x[t][keep]), ry) for t in targets])
+            ry = standardised(ranks(y[keep]))
+            if keep.all():
+                rx = base
+            else:       # metrics nan on the same rows (a joint never released) share their ranks
+                rx = partial.setdefault(np.packbits(keep).tobytes(), {})
+                for t in targets:
+                    if t not in rx:
+                        rx[t] = standardised(ranks(x[t][keep]))
+            rho = np.array([np.dot(rx[t], ry) for t in targets])
         for t, r, a in zip(targets, rho, abs_ranks(rho), strict=True):
             rows["metric"].append(m)
             rows["input"].append(t)

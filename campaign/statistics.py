@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.special import betaincinv
-from scipy.stats import rankdata
 
 QUANTILES = {"p0_135": 0.00135, "p1": 0.01, "p5": 0.05, "p50": 0.5, "p95": 0.95, "p99": 0.99,
              "p99_865": 0.99865}
@@ -40,16 +39,37 @@ def clopper_pearson(k: np.ndarray | int, n: np.ndarray | int, level: float = 0.9
 
 
 def ranks(x: np.ndarray) -> np.ndarray:
-    """Average ranks of ``x (n,)`` (ties share their mean rank)."""
-    return rankdata(np.asarray(x, float))
+    """Average ranks of ``x (n,)`` from 1 (ties share their mean rank; all nan if any is nan), as
+    ``scipy.stats.rankdata``. An unstable sort is enough, since tied values get one rank whatever
+    their order: at 10^6 samples rankdata's stable sort took 12.7 s of a campaign's 36 s finish."""
+    x = np.asarray(x, float)
+    if np.isnan(x).any():
+        return np.full(len(x), np.nan)
+    order = np.argsort(x, kind="quicksort")
+    xs = x[order]
+    first = np.empty(len(x), bool)
+    first[:1] = True
+    np.not_equal(xs[1:], xs[:-1], out=first[1:])
+    group = np.cumsum(first) - 1
+    start = np.flatnonzero(first)
+    count = np.diff(np.append(start, len(x)))
+    out = np.empty(len(x))
+    out[order] = (start + 0.5 * (count - 1) + 1.0)[group]
+    return out
 
 
 def spearman(rank_x: np.ndarray, rank_y: np.ndarray) -> float:
     """Spearman's rho from two rank vectors of the same samples."""
-    a = rank_x - rank_x.mean()
-    b = rank_y - rank_y.mean()
-    den = np.sqrt(np.dot(a, a) * np.dot(b, b))
-    return float(np.dot(a, b) / den) if den > 0 else float("nan")
+    return float(np.dot(standardised(rank_x), standardised(rank_y)))
+
+
+def standardised(rank: np.ndarray) -> np.ndarray:
+    """``rank (n,)`` centred and scaled to unit length (nan where all are tied): Spearman's rho of two
+    such vectors is their dot product, so a campaign's inputs are standardised once for all its
+    metrics (at 10^6 samples the per-pair means and norms took 9.6 s of a 39 s finish)."""
+    a = rank - rank.mean()
+    norm = np.sqrt(np.dot(a, a))
+    return a / norm if norm > 0 else np.full(len(a), np.nan)
 
 
 def abs_ranks(rho: np.ndarray) -> np.ndarray:

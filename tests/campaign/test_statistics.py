@@ -51,6 +51,15 @@ def test_spearman_matches_scipy_with_ties(pairs):
         assert got == pytest.approx(ref, abs=1e-12)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.integers(-3, 3) | st.floats(-10, 10) | st.just(float("nan")), min_size=0, max_size=300))
+def test_ranks_are_scipys_average_ranks(values):
+    """The unstable-sort ranks against scipy.stats.rankdata: ties share their mean rank, a nan
+    makes them all nan (rankdata's nan_policy 'propagate')."""
+    x = np.array(values, float)
+    np.testing.assert_array_equal(ranks(x), stats.rankdata(x))
+
+
 def test_abs_ranks_order_by_magnitude_with_nan_last():
     assert abs_ranks(np.array([0.1, -0.9, np.nan, 0.5])).tolist() == [3, 1, 4, 2]
 
