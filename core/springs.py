@@ -2,9 +2,12 @@
 
 With ``s = d_A . (P_B - P_A)`` the extension along the direction ``d_A`` fixed in A of B's push
 point from A's seat (both at ``attach`` at t = 0), the spring pushes B along ``+d_A`` at P_B and A
-along ``-d_A`` through the same point with ``max(preload - k s - c ds/dt, 0)``. Contact (``s <
-stroke`` and a positive law) is a mode decided by the integrator's events, never a pointwise cut-off
-inside a step. Power: ``f ds/dt``. ``axial`` serves the pushers too.
+along ``-d_A`` through the same point with ``preload - k s - c ds/dt`` while in contact. Contact
+(``s < stroke`` and a positive law) is a mode decided by the integrator's events, never a pointwise
+cut-off inside a step: within a step the law continues smoothly past its zero, and the event ends
+the contact at the root (a law clipped at zero put a kink inside the step that dopri5's error
+estimate saw: a spring relaxed exactly at its stroke cost four rejected retrials). Power: ``f ds/dt``.
+``axial`` serves the pushers too.
 """
 
 from __future__ import annotations
@@ -85,7 +88,7 @@ def loads(kin: Kinematics, t: np.ndarray, model, params: dict, mode) -> Loads:
     on = mode.spring_contact & params["spring_enabled"]
     if not on.any():
         return Loads(None, None, None, aux)
-    force = np.where(on, np.maximum(law, 0.0), 0.0)
+    force = np.where(on, law, 0.0)
     return Loads(*axial_loads(kin, model.spring_body_a, model.spring_body_b, ax, force), force * ax.sdot, aux)
 
 
@@ -98,8 +101,8 @@ def fused_loads(t, y, p, st, w, m, aux):
         law = p[st[P_SP_PRELOAD] + e] - p[st[P_SP_K] + e] * s - p[st[P_SP_C] + e] * sdot
         aux[st[A_SP_S] + e], aux[st[A_SP_LAW] + e] = s, law
         if m[st[M_SP_CONTACT] + e] != 0.0 and p[st[P_SP_ON] + e] != 0.0:
-            pair_load(y, st, w, a, b, pt, scale(max(law, 0.0), d))
-            add_power(st, aux, max(law, 0.0) * sdot)
+            pair_load(y, st, w, a, b, pt, scale(law, d))
+            add_power(st, aux, law * sdot)
 
 
 def events(aux, mode, params: dict, model) -> dict[str, np.ndarray]:

@@ -80,6 +80,32 @@ def test_kernel_forms_of_the_controller_and_dense_output_match_the_numpy_forms()
     assert control.next_step(np.array([0.01]), np.array([0.5]), np.array([2.0]), np.array([False]))[0] < 0.01
 
 
+def test_a_kickoff_costs_few_rejections():
+    """The stage_skirt kick-off at rtol 1e-8: its springs are relaxed exactly at the end of their
+    stroke, and a law clipped at zero there put a kink inside the steps over it (14 rejected steps
+    of 50); continued smoothly up to the event's root, 3 of 32."""
+    import core.simulate as simulate_module
+    sc = load(examples.path("stage_skirt.yaml"))
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["simulation"].update(integrator="dopri5", rtol=1e-8, atol=1e-11, dt=0.05)
+    model, params = compile_scenario(validate(doc))
+    tries = []
+    real = simulate_module._control
+
+    def counting(run, idx, *args):
+        accepted = real(run, idx, *args)
+        tries.append(bool(accepted[0]))
+        return accepted
+
+    simulate_module._control = counting
+    try:
+        res = simulate(model, params, engine="numpy")
+    finally:
+        simulate_module._control = real
+    assert res.steps[0] == sum(tries)
+    assert len(tries) - sum(tries) <= 5, tries
+
+
 def free_flight(rtol: float) -> dict:
     doc = two_bodies([], [], t_end=4.0, dt=0.5, history_every=100)
     doc["bodies"][1]["inertia"] = [150.0, 300.0, 350.0, 20.0, -10.0, 5.0]     # a tumbling, not a spinning, body
