@@ -48,6 +48,8 @@ from jettison import examples
 from scenario.compile import compile_scenario
 from scenario.validation import load, load_document, validate
 
+PAST_ROOT = 1e-12       # of an event column (margins of order 1): about 1e-13 s on the kick-off
+
 
 def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
     """One sample, event by event: returns the end state (N, 13)."""
@@ -70,7 +72,10 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
         def column(e):
             def g(tt, yy):
                 aux = rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params)[2]
-                return events.values(aux, mode, params, model, lay)[0, e]
+                # a hair past the root, as the engines end a cut step (the "hi" side of their
+                # bracket): at the located state the column is then negative, and toggled it agrees;
+                # located a hair short, the toggled column was due at once and flipped back (issue 12)
+                return events.values(aux, mode, params, model, lay)[0, e] + PAST_ROOT
             g.terminal, g.direction = True, -1
             return g
 
@@ -85,6 +90,14 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
         events.apply(fired, mode, lay)
         if abs(t - nxt) < 1e-12:
             mode.joint_engaged[0] &= ~(release <= t + 1e-12)
+        for _ in range(lay.n + 1):
+            # columns that crossed together with the terminal one are negative at its root, where
+            # solve_ivp sees no crossing left: apply them now (core.simulate._settle)
+            aux = rhs(np.array([t]), y.reshape(1, N, 13), mode, model, params)[2]
+            due = (events.values(aux, mode, params, model, lay) < 0.0) & ~lay.kink
+            if not due.any():
+                break
+            events.apply(due, mode, lay)
     return y
 
 
