@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from core.tableau import max_attempts
+
 if TYPE_CHECKING:
     from core.aero import AeroModel
 
@@ -112,6 +114,14 @@ class Model:
     @property
     def history_dt(self) -> float:
         return self.history_every * self.dt
+
+    @property
+    def max_attempts(self) -> float:
+        """Steps a sample may try, accepted or rejected: with dopri5 ``core.control.max_attempts``,
+        with rk4 no bound (its steps are dt or longer)."""
+        if self.integrator == "dopri5":
+            return float(max_attempts(self.t_end, self.dt))
+        return float("inf")
 
     @property
     def free_flight_dt(self) -> float:

@@ -13,6 +13,7 @@ non-finite is frozen and marked failed; the rest of the batch goes on.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -24,7 +25,7 @@ from core.bodies import QUAT, inertial, initial_state, kinematics, recentre
 from core.dynamics import Aux, Mode, point_separation, rhs
 from core.model import Model, Params
 from core.power import QUADRATURES, kinetic_energy
-from core.tableau import TABLEAUX
+from core.tableau import ATTEMPTS_PER_DT, TABLEAUX
 
 OK, FAILED = 0, 1
 ROUNDING = 8.0 * np.finfo(float).eps     # relative rounding of a kinetic energy, floor of its scale
@@ -96,6 +97,7 @@ class _Run:
         self.adaptive = model.integrator == "dopri5"
         self.h_next = np.full(B, np.inf)        # dopri5: the controller's proposal (inf: the largest step)
         self.rejected = np.zeros(B, bool)       # dopri5: the step under way was rejected before
+        self.attempts = np.zeros(B, int)        # steps tried, accepted or rejected (Model.max_attempts)
         self.t = np.zeros(B)
         # the engines' frame moves with the stack's initial velocity (core.bodies.inertial)
         self.y = initial_state(params["body_cg"], np.zeros((B, 3)), np.zeros((B, 3)),
@@ -262,6 +264,16 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         if check is not None:
             check()
         idx = np.flatnonzero(active)
+        run.attempts[idx] += 1
+        over = run.attempts[idx] > model.max_attempts
+        if over.any():
+            for i in idx[over]:
+                run.status[i] = FAILED
+                run.error[i] = (f"more than {model.max_attempts:.0f} dopri5 steps at t = {run.t[i]:.6g} s"
+                                f" ({ATTEMPTS_PER_DT} per dt of t_end, the work bound of SPEC 16): rtol"
+                                f" {model.rtol:g} needs steps far below dt = {model.dt:g} s")
+            active[idx[over]] = False
+            continue
         full = len(idx) == B
         sub = _identity if full else _rows(idx)
         p = run.params_of(idx)
@@ -272,9 +284,11 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         nxt = _next_times(run, idx, t0, mode, p)
         t1 = np.where(np.abs(t1 - nxt) <= run.tol, nxt, t1)
         f = run.f(mode, p)
-        y1, dq, ks, qs = integrator.stages(f, t0, y0, h, k0, q0, run.tableau)
-        k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
-        accepted = _control(run, idx, t0, y0, y1, h, h0, ks, k1) if run.adaptive else np.ones(len(idx), bool)
+        # a dopri5 trial too long for the dynamics may overflow: it is rejected, not a fault
+        with np.errstate(over="ignore", invalid="ignore") if run.adaptive else contextlib.nullcontext():
+            y1, dq, ks, qs = integrator.stages(f, t0, y0, h, k0, q0, run.tableau)
+            k1, aux1, ev1 = run.end_eval(t1, y1, mode, p)
+            accepted = _control(run, idx, t0, y0, y1, h, h0, ks, k1) if run.adaptive else np.ones(len(idx), bool)
         k_end = k1
         sign0, live = events.live(ev0, run.lay.kink)
         crossed = (live & (sign0 * ev1 < 0.0)).any(axis=1) & accepted

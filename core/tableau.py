@@ -59,3 +59,13 @@ TABLEAUX = {"rk4": RK4, "dopri5": DOPRI5}
 
 # the step-size controller of Hairer, Norsett and Wanner (II.4), with scipy's RK45 constants
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+
+# SPEC 16 bounds a scenario's work by t_end / dt steps before it is queued; dopri5's steps are not
+# dt, so a sample may try at most this many (accepted or rejected) before it fails: the bound
+# then holds within this factor (the kick-off at rtol 1e-10 took 1.5 t_end / dt)
+ATTEMPTS_PER_DT, ATTEMPTS_FLOOR = 10, 1000
+
+
+def max_attempts(t_end: float, dt: float) -> int:
+    """The steps, accepted or rejected, a dopri5 sample may try."""
+    return int(ATTEMPTS_PER_DT * t_end / dt) + ATTEMPTS_FLOOR

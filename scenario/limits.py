@@ -1,6 +1,7 @@
 """How much work a scenario asks for, bounded before anything is queued (SPEC 16).
 
-The estimate is ``simulations x steps x (bodies + joints + forces + clearance points)``: a step
+The estimate is ``simulations x steps x (bodies + joints + forces + clearance points)``, the steps
+``t_end / dt`` with rk4 and the most a dopri5 sample may try (``core.tableau.max_attempts``): a step
 of the engine costs about one unit per body, element and clearance point, and a scenario over
 ``max_work`` (default 2e13, about a day of this machine's two cores) is refused with its
 estimate, as is one with more bodies, elements or clearance points than the limits allow.
@@ -13,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from core.tableau import max_attempts
 from scenario.problems import Problem
 from scenario.schema import Ring, Scenario
 
@@ -58,7 +60,9 @@ def simulations(sc: Scenario) -> int:
 
 
 def work(sc: Scenario) -> float:
-    steps = sc.simulation.t_end / sc.simulation.dt
+    sim = sc.simulation
+    # dopri5 samples are held to core.tableau.max_attempts steps, accepted or rejected
+    steps = sim.t_end / sim.dt if sim.integrator == "rk4" else float(max_attempts(sim.t_end, sim.dt))
     return simulations(sc) * steps * (len(sc.bodies) + len(sc.joints) + len(sc.forces) + clearance_points(sc))
 
 

@@ -27,11 +27,12 @@ from core.fused.header import Dims
 from core.model import Model, Params
 
 # settings in the P_CONST block
-C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL, C_ADAPTIVE, C_RTOL, C_ATOL = range(8)
+C_T_END, C_DT, C_FREE_DT, C_HISTORY_DT, C_TOL, C_ADAPTIVE, C_RTOL, C_ATOL, C_MAX_ATTEMPTS = range(9)
 
-P_CONST = header.param("run", "run_settings", (8,), "s", get=lambda model, params, d: np.tile(
+P_CONST = header.param("run", "run_settings", (9,), "s", get=lambda model, params, d: np.tile(
     [model.t_end, model.dt, model.free_flight_dt, model.history_dt, 1e-9 * model.dt,
-     float(model.integrator == "dopri5"), model.rtol, model.atol], (len(params["body_mass"]), 1)))
+     float(model.integrator == "dopri5"), model.rtol, model.atol, model.max_attempts],
+    (len(params["body_mass"]), 1)))
 N_EVENT = header.count("run", "N_EVENT", lambda model, d: header.total("e", d))
 N_W = header.count("run", "N_W", lambda model, d: header.total("w", d))
 N_M = header.count("run", "N_M", lambda model, d: header.total("m", d))

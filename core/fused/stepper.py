@@ -59,6 +59,7 @@ from core.fused.layout import (
     C_DT,
     C_FREE_DT,
     C_HISTORY_DT,
+    C_MAX_ATTEMPTS,
     C_RTOL,
     C_T_END,
     C_TOL,
@@ -558,7 +559,12 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
     steps = 0
     n = ev.shape[0]
     h_next, rejected = INF, False
+    attempts, most = 0, const(p, st, C_MAX_ATTEMPTS)
     while ok and t < t_end - tol:
+        attempts += 1
+        if attempts > most:
+            ok = False      # the numpy path reports it
+            break
         nxt = next_scheduled(t, p, st, m, next_hist)
         h0 = dt if busy(t, p, st, m) else free_dt
         if adaptive:

@@ -235,6 +235,27 @@ def test_both_engines_take_the_same_dopri5_steps(name):
     np.testing.assert_allclose(fast.clearance_min_time, ref.clearance_min_time, rtol=0, atol=1e-6)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_sample_that_needs_too_many_steps_fails_by_the_work_bound(engine):
+    """SPEC 16 bounds the work by t_end / dt steps; dopri5's are the error's, so a sample may try
+    ``max_attempts`` (10 per dt, plus 1000) and then fails with the reason. A bushing of 1e9 N/m
+    loaded by a thruster rings at 1.6 kHz for the whole second: at rtol 1e-12 it needs steps of a
+    fraction of its period."""
+    from tests.helpers import bushing, thruster
+    doc = two_bodies([], [bushing(stiffness=(1e9,) * 6), thruster("t", [1.2, 0.6, 0.4], [1, 0, 0], 1e4)],
+                     t_end=1.0, dt=1.0, history_every=1)
+    doc["simulation"].update(integrator="dopri5", rtol=1e-12, atol=1e-15)
+    model, params = compile_scenario(validate(doc))
+    assert model.max_attempts == 1010
+    res = simulate(model, params, engine=engine)
+    assert res.status[0] == 1
+    assert "more than 1010 dopri5 steps" in res.error[0] and "SPEC 16" in res.error[0]
+    assert res.steps[0] < 1010
+    from scenario.limits import work
+    # the default 1000 samples, 1010 steps each at most, two bodies and two forces (not t_end / dt = 1)
+    assert work(validate(doc)) == 1000 * 1010 * (2 + 2)
+
+
 @pytest.mark.parametrize("field, value", [("rtol", 0.0), ("rtol", 1e-16), ("atol", -1.0), ("integrator", "rk45")])
 def test_bad_tolerances_are_refused_by_name(field, value):
     doc = free_flight(1e-8)
