@@ -330,8 +330,7 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         k[gi], ev[gi], q[gi] = kg, evg, aux_g.power
         _recentre(run, gi[~changed])
         _record(run, gi, aux_g)
-        active[idx[bad]] = False
-        active[idx[run.status[idx] == FAILED]] = False
+        active[idx[run.status[idx] == FAILED]] = False      # non-finite (bad) or below the smallest step
         active[gi] = run.t[gi] < model.t_end - run.tol
 
 
