@@ -1,10 +1,19 @@
 # Jettison: a dask scheduler, scalable dask workers and the API sharing one data volume.
 #   JETTISON_API_TOKEN=... docker compose up --scale worker=4
+# dask's housekeeping quieted as workers.cluster.QUIET does for the local cluster (profiler off,
+# slower ticks and monitors): at the defaults it took 11 % of a core from an idle two-worker cluster
+x-dask-quiet: &dask-quiet
+  DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED: "False"
+  DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL: 1s
+  DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL: 5s
+  DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL: 1s
+
 services:
   scheduler:
     build: .
     image: jettison:latest
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--no-dashboard"]
+    environment: *dask-quiet
     # reachable on the compose network only: a dask client runs any code on the workers, so the
     # scheduler is never published on the host (only the API, behind its token, is)
     expose:
@@ -18,6 +27,7 @@ services:
   worker:
     image: jettison:latest
     command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--no-dashboard"]
+    environment: *dask-quiet
     depends_on:
       scheduler:
         condition: service_healthy

@@ -79,6 +79,14 @@ class Chunk:
     inputs: pa.Table
     samples: pa.Table
 
+    @classmethod
+    def joined(cls, parts: list[Chunk]) -> Chunk:
+        """One chunk of consecutive ``parts`` (a span run as several tasks)."""
+        if len(parts) == 1:
+            return parts[0]
+        return cls(parts[0].start, parts[-1].stop, pa.concat_tables([p.inputs for p in parts]),
+                   pa.concat_tables([p.samples for p in parts]))
+
 
 def run_chunk(plan: Plan, start: int, stop: int) -> Chunk:
     """Sample, screen and simulate the samples ``start .. stop - 1`` of a campaign."""
@@ -232,11 +240,12 @@ _WARM = {"name": "warm-up", "bodies": [
 
 
 def warm_up() -> None:
-    """Import what a chunk needs and load the compiled kernel from its cache: a worker's first
-    chunk of ``stage_skirt`` took 2.4 s against 1.0 s for the next ones (imports and cache load)."""
+    """Import what a chunk needs and load the compiled kernel from its cache, by running a chunk
+    of a tiny scenario: a worker's first chunk of ``stage_skirt`` took 2.4 s against 1.0 s for the
+    next ones (imports and cache load), and 0.37 s of what was left was pandas, which pyarrow
+    imports on its first conversion of a Python list (the status and error columns)."""
     from scenario.validation import validate
-    model, params = compile_scenario(validate(_WARM), None, 1)
-    simulate(model, params)
+    run_chunk(Plan.of(validate(_WARM)), 0, 1)
 
 
 def _fail(cols: dict[str, Any], bad: np.ndarray, errors: list) -> None:

@@ -60,6 +60,40 @@ def ranges(samples: int, chunk_size: int, start: int = 0) -> list[tuple[int, int
     return [(a, min(a + chunk_size, samples)) for a in range(start, samples, chunk_size)]
 
 
+# a tail piece holds at least this many samples, and a sixteenth of the largest span: a task's own
+# costs (its parameter block, its tables, the round trip: about 20 ms) must stay small against
+# its simulation (64 samples of stage_skirt take 50 ms with rk4)
+SMALLEST_PIECE = 64
+
+
+def tail_pieces(spans: list[tuple[int, int]], workers: int) -> list[list[tuple[int, int]]]:
+    """The tasks of ``spans``: each span whole, but those near the end cut into pieces that shrink
+    as the work left does (guided self-scheduling: a piece is ``1 / (2 workers)`` of the samples
+    left, at least ``SMALLEST_PIECE`` and a sixteenth of the largest span).
+
+    With whole spans, a campaign of 3 chunks on 2 workers ran its last chunk on one worker while
+    the other idled (0.2 s of a 2 s run); the last pieces are small, so the workers finish
+    together. The spans stay what is written to disk (the resume keys): the pieces of a span are
+    joined before its files are written, and the rows are the same, every sample being a function
+    of its index.
+    """
+    if workers <= 1:            # one worker idles at no point
+        return [[span] for span in spans]
+    smallest = max(SMALLEST_PIECE, -(-max(b - a for a, b in spans) // 16))
+    left = sum(b - a for a, b in spans)
+    out = []
+    for a, b in spans:
+        parts = []
+        while a < b:
+            size = max(smallest, -(-left // (2 * workers)))
+            end = b if b - (a + size) < smallest else a + size
+            parts.append((a, end))
+            left -= end - a
+            a = end
+        out.append(parts)
+    return out
+
+
 def _tally(samples: pa.Table, min_clearance: float) -> _Tally:
     ok = status_ok(samples.column("status"))
     cmin = samples.column("clearance_min").to_numpy(zero_copy_only=False)

@@ -44,3 +44,16 @@ def test_commands_exist_and_environment_names_are_settings():
     assert set(a["environment"]) <= names
     docker = (ROOT / "Dockerfile").read_text()
     assert "jettison" in docker.splitlines()[-1]      # the image's install step: tests/test_install.py
+
+
+def test_the_scheduler_and_workers_quiet_dask_as_the_local_cluster_does():
+    import copy
+
+    import dask.config
+
+    from workers.cluster import QUIET
+    c = compose()["services"]
+    for name in ("scheduler", "worker"):          # as dask itself reads the DASK_* variables
+        env = dask.config.collect_env({k: str(v) for k, v in c[name]["environment"].items()})
+        merged = dask.config.update(copy.deepcopy(dask.config.config), env)
+        assert {k: dask.config.get(k, config=merged) for k in QUIET} == QUIET, name

@@ -15,13 +15,23 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import dask.config
 from distributed import Client, Event, LocalCluster, WorkerPlugin, as_completed, get_client
 from distributed.security import Security
 
 from campaign.chunk import Chunk, Plan, run_chunk, stopping, warm_up
-from campaign.compute import Cancelled
+from campaign.compute import Cancelled, tail_pieces
 
 SCHEDULER_ENV = "JETTISON_SCHEDULER"
+
+# dask's periodic housekeeping, quieted on the local cluster: with the defaults an idle cluster of
+# two workers took 11 % of a core (the worker's profiler sampling its threads every 10 ms, the
+# event loops' tick every 20 ms, the system monitor every 0.5 s, the memory monitor every 0.1 s),
+# which a busy one takes from the kernel; with these 1.5 %. They feed the dashboard and the
+# unresponsive-loop warnings; the memory limit is still enforced, checked every second.
+# docker-compose.yml sets the same for its scheduler and workers (DASK_* variables).
+QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+         "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s"}
 
 
 @contextmanager
@@ -45,9 +55,9 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
             yield client
         return
     n = n_workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                              dashboard_address="127.0.0.1:0",
+                                              silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         client.register_plugin(Warm())
         yield client
 
@@ -88,8 +98,20 @@ class Executor:
         self._stopped = False
 
     def chunks(self, plan: Plan, ranges: Sequence[tuple[int, int]]) -> Iterator[Chunk]:
-        """Yield the chunks of ``ranges`` as they finish (in no particular order)."""
-        return self.map(run_chunk, plan, list(ranges), [chunk_key(plan, a, b) for a, b in ranges])
+        """Yield the chunks of ``ranges`` as they finish (in no particular order); the last ones
+        run as several smaller tasks (``campaign.compute.tail_pieces``), so that the workers
+        finish together."""
+        cut = tail_pieces(list(ranges), sum(self.client.nthreads().values()))
+        owner = {piece: i for i, parts in enumerate(cut) for piece in parts}
+        tasks = [piece for parts in cut for piece in parts]
+        done: dict[int, dict[int, Chunk]] = {}
+        for chunk in self.map(run_chunk, plan, tasks, [chunk_key(plan, a, b) for a, b in tasks]):
+            i = owner[(chunk.start, chunk.stop)]
+            got = done.setdefault(i, {})
+            got[chunk.start] = chunk
+            if len(got) == len(cut[i]):
+                yield Chunk.joined([got[a] for a, _ in cut[i]])
+                del done[i]
 
     def map(self, fn: Callable, plan: Plan, tasks: Sequence[tuple], keys: Sequence[str]) -> Iterator[Any]:
         """Yield ``fn(plan, *task)`` for every task as it finishes, each under its key; raises

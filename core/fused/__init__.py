@@ -54,7 +54,7 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
     status = np.zeros(params.batch, np.int64)
     o = stepper.Out(status=status, **{name: out[name] for name in RUNNING})
     hist = _history_buffers(model, params.batch, idx, history)
-    w = None
+    w = kernel = None
     lo, block = 0, CHUNK if check is None else 1
     page = hi = 0       # the parameter rows of idx[page:hi], built CHUNK at a time (memory), not per block
     while lo < len(idx):
@@ -67,7 +67,8 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
         end = min(lo + block, hi)
         rows = idx[lo:end]
         args = (rows, P[lo - page:end - page], st, w, o, hist)
-        kernel = compiled(stepper.run, *args)
+        # the types are the same for every block: the signature is looked up once (0.3 ms)
+        kernel = compiled(stepper.run, *args) if kernel is None else kernel
         start = time.perf_counter()
         kernel(*args)
         lo = end

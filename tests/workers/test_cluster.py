@@ -64,3 +64,12 @@ def test_workers_load_the_kernel_as_they_join():
             loaded = all(client.run(_kernel_loaded).values())
             time.sleep(0.2)
         assert loaded
+
+
+def test_local_workers_run_with_dask_housekeeping_quieted(client):
+    """``workers.cluster.QUIET`` reaches the worker processes (an idle cluster took 11 % of a core)."""
+    import dask.config
+
+    from workers.cluster import QUIET
+    seen = client.run(lambda: {k: dask.config.get(k) for k in QUIET})
+    assert len(seen) == 2 and all(v == QUIET for v in seen.values())
