@@ -7,6 +7,7 @@ worker loss has the same key and yields the same rows, never a duplicate.
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import os
 import threading
@@ -65,12 +66,38 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
 class Warm(WorkerPlugin):
     """Loads the kernel on every worker as it joins (those that replace lost ones too), in a
     thread beside its first tasks: a task that comes first waits for the same import and cache
-    locks instead of paying for them again, and the worker is not held up."""
+    locks instead of paying for them again, and the worker is not held up. It also has the
+    worker's allocator keep the memory chunks free (:func:`keep_freed_memory`)."""
 
     name = "jettison-warm-up"
 
     def setup(self, worker: Any) -> None:
+        keep_freed_memory()
         threading.Thread(target=_quietly_warm, name="jettison-warm-up", daemon=True).start()
+
+
+# glibc's mallopt parameters, and the values set on workers
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+KEEP_FREE, HEAP_UP_TO = 256 << 20, 32 << 20
+
+
+def keep_freed_memory() -> bool:
+    """Have glibc serve arrays of up to 32 MB from the heap and keep up to 256 MB of freed memory,
+    so that every chunk reuses the pages of the last one; False where there is no glibc.
+
+    A dask nanny starts its worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which also turns off
+    glibc's own raising of the mmap threshold: every array over 128 kB was then mapped, and
+    unmapped when freed, so each chunk took the page faults of its parameter block, work buffers
+    and tables again (520 for a 16 MB array freed and allocated again, none with this). Outside
+    the kernel a chunk then ran 2 to 3 times slower on a worker than in a plain process; with
+    this, workers used 6 % less CPU for the same campaign. A worker's memory stays bounded by its
+    largest chunk (``scenario.limits.chunk_rows``).
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.mallopt(M_MMAP_THRESHOLD, HEAP_UP_TO)) and bool(libc.mallopt(M_TRIM_THRESHOLD, KEEP_FREE))
+    except (OSError, AttributeError):
+        return False
 
 
 def _quietly_warm() -> None:
