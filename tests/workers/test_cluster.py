@@ -81,9 +81,9 @@ def _faults_to_touch_a_freed_array() -> int:
 
     import numpy as np
     np.ones(2 << 20).sum()                     # allocated, touched, freed
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    before = resource.getrusage(resource.RUSAGE_THREAD).ru_minflt     # this thread: the warm-up may run beside
     np.ones(2 << 20).sum()
-    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    return resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before
 
 
 def test_workers_reuse_freed_memory_without_page_faults(client):
