@@ -40,14 +40,17 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.special import ndtr, ndtri
-from scipy.stats import qmc
 
 from campaign.streams import uniforms
 from scenario.paths import correlation_matrix, scalars
 from scenario.schema import Bernoulli, Choice, Dispersion, Lognormal, Normal, Scenario, Triangular, Uniform
+
+if TYPE_CHECKING:
+    from scipy.stats import qmc
 
 SOBOL_KEY = 2**32 - 1
 LHS_KEY = 2**32 - 2
@@ -182,6 +185,8 @@ def offset_of(d: Dispersion, u: np.ndarray) -> np.ndarray:
 
 def sobol_engine(seed: int, D: int, key: int) -> qmc.Sobol:
     """The scrambled Sobol' sequence of a design (SALib builds Saltelli's design from the same)."""
+    # imported here: scipy.stats took 0.56 s of every worker's start, and only Sobol' designs need it
+    from scipy.stats import qmc
     return qmc.Sobol(D, scramble=True, seed=np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key,))))
 
 

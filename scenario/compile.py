@@ -357,8 +357,13 @@ def _thrusters(items: list, V: Values, P: dict, joint_index: dict) -> None:
 
 
 def _geometry(V: Values, body: str, g) -> dict:
-    """Primitive arrays of one geometry item (stack coordinates, batch first)."""
+    """Primitive arrays of one geometry item (stack coordinates, batch first), and ``"nominal"``:
+    whether no number of it is dispersed (then the arrays are one sample's, broadcast)."""
     base = f"bodies.{body}.geometry.{g.name}"
+    if V.B > 1 and not any(path.startswith(base + ".") for path in V.over):
+        # the same for every sample: a 16-point ring and its tube were a quarter of a chunk's compile
+        one = _geometry(Values(1), body, g)
+        return {k: v if k == "kind" else np.broadcast_to(v, (V.B,) + v.shape[1:]) for k, v in one.items()} | {"nominal": True}
     if isinstance(g, Ring):
         pts = ring_points(V.vec(f"{base}.center", g.center), V.vec(f"{base}.axis", g.axis),
                           V.num(f"{base}.radius", g.radius), g.count)
@@ -403,7 +408,9 @@ def _clearance(sc: Scenario, V: Values, P: dict, body_index: dict) -> ClearanceM
                 r = np.repeat(g2["r"][:, None], n1, axis=1)
                 cols = dict(p=g1["p"], pr=g1["r"], a=a, b=b, r=r)
                 if kind == "pt":
-                    cols["side"] = clr.tube_side(g1["p"], a, b, r)
+                    nominal = g1.get("nominal", False) and g2.get("nominal", False)
+                    side = clr.tube_side(g1["p"][:1], a[:1], b[:1], r[:1]) if nominal else clr.tube_side(g1["p"], a, b, r)
+                    cols["side"] = np.broadcast_to(side, (V.B,) + side.shape[1:])
                 add(kind, i, *bodies, n1, **cols)
         else:
             add("cc", i, *bodies, 1, a1=g1["a"][:, None], b1=g1["b"][:, None], r1=g1["r"][:, None],

@@ -62,7 +62,9 @@ def integrate(model: Model, params: Params, idx: np.ndarray, out: dict[str, np.n
             check()
         if lo >= hi:
             page, hi = lo, min(lo + CHUNK, len(idx))
-            P, st = layout.build(model, params.take(idx[page:hi]))
+            part = idx[page:hi]
+            whole = len(part) == params.batch and bool(np.all(part == np.arange(params.batch)))
+            P, st = layout.build(model, params if whole else params.take(part))   # a copy only of a part
             w = layout.work(model, st) if w is None else w
         end = min(lo + block, hi)
         rows = idx[lo:end]
