@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,17 @@ PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "l
 # cost 0.4 s of a 10^4-sample campaign's 0.65 s of tables (opening the file is most of a read),
 # and all of them at once would be 8 GB at 10^7 samples and 100 metrics
 READ_BYTES = 256 * 2**20
+# concurrently: the final tables are built in threads, the inputs' and the samples' file at once,
+# then the three statistics tables. Parquet's reads and writes and numpy's sorts release the GIL,
+# and the workers have left the cores idle by then: the tables of a 10^5-sample campaign took
+# 1.22-1.25 s one after the other, 1.03-1.13 s so (the rest holds the GIL)
+
+
+def concatenate_all(jobs: Sequence[tuple[Sequence[Path], Path]], meta: dict[str, str]) -> list[Path]:
+    """:func:`concatenate` of every ``(parts, target)`` of ``jobs``, at once (see ``concurrently``)."""
+    with ThreadPoolExecutor(len(jobs)) as pool:
+        done = [pool.submit(concatenate, parts, target, meta) for parts, target in jobs]
+    return [d.result() for d in done]
 
 
 def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str]) -> Path:
@@ -209,9 +221,12 @@ def write_statistics(sc: Scenario, out: Path, meta: dict[str, str], scope: int |
     """``summary``, ``probabilities`` and ``sensitivity`` from ``inputs`` and ``samples`` (their
     first ``scope`` rows), with the subset ``estimate`` of P(recontact) when there is one."""
     inputs, samples = out / "inputs.parquet", out / "samples.parquet"
-    for name, (cols, units) in (("summary", summary(samples, scope)),
-                                ("probabilities", probabilities(sc, samples, scope, estimate)),
-                                ("sensitivity", sensitivity(inputs, samples, scope))):
+    with ThreadPoolExecutor(3) as pool:      # see ``concurrently``
+        tables = {"summary": pool.submit(summary, samples, scope),
+                  "probabilities": pool.submit(probabilities, sc, samples, scope, estimate),
+                  "sensitivity": pool.submit(sensitivity, inputs, samples, scope)}
+    for name, job in tables.items():
+        cols, units = job.result()
         types = {"n": pa.int64(), "n_failed": pa.int64(), "k": pa.int64(), "abs_rank": pa.int64(),
                  "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string(),
                  "method": pa.string(), "levels": pa.int64()}

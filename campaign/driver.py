@@ -151,8 +151,8 @@ def tabulate(sc: Scenario, out: Path, plan: Plan, used: list[tuple[int, int]], e
     meta = dict(plan.meta)
     if estimate is None and used[-1][1] != sc.sampling.samples:   # early stop: the files say how many they hold
         meta["samples_planned"] = str(sc.sampling.samples)
-    assemble.concatenate([chunk_files(folder, a, b)[0] for a, b in used], out / "inputs.parquet", meta)
-    samples = assemble.concatenate([chunk_files(folder, a, b)[1] for a, b in used], out / "samples.parquet", meta)
+    _, samples = assemble.concatenate_all([([chunk_files(folder, a, b)[k] for a, b in used], out / f"{name}.parquet")
+                                           for k, name in enumerate(("inputs", "samples"))], meta)
     # subset simulation: statistics of the unconditional samples only (the nominal and level 0)
     scope = None if estimate is None else sc.sampling.samples + 1
     assemble.write_statistics(sc, out, meta, scope, estimate)
