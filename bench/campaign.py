@@ -2,6 +2,7 @@
 
     python bench/campaign.py [--samples 100000] [--small 10000] [--chunk-size 1024] [--workers 2]
                              [--rare-runs 20] [--only-rare] [--integrator dopri5 [--rtol 1e-8]]
+                             [--baseline 3]
 
 Scenario: examples/stage_skirt.yaml with its dispersions (rk4 at its 1 ms, or dopri5 at ``rtol``
 with dt 0.05 s, the largest step while anything acts). In one run it measures
@@ -19,7 +20,8 @@ with dt 0.05 s, the largest step while anything acts). In one run it measures
 and prints the campaign's rate per worker as a fraction of the core's rate with every core busy
 (issue 13's targets: >= 0.75 at 10^4, >= 0.9 at 10^5), with the peak resident memory of this
 process and of each worker for both sizes (flat in N: chunks go to disk as they finish and the
-final tables are streamed).
+final tables are streamed), and against the per-sample scipy loop of ``bench/engine.py``
+(solve_ivp's DOP853 at rtol 1e-9 from event to event, the nominal sample, ``baseline`` times).
 
 3. rare events: subset simulation (1000 samples per level, p0 = 0.1) of the closed-form scenario
    of ``tests.helpers.sphere_gap`` at P(recontact) = 1e-5, repeated over ``rare-runs`` seeds: the
@@ -92,6 +94,16 @@ def core_rate_all_cores(batch: int, processes: int, simulation: dict) -> float:
     return float(np.mean(rates))
 
 
+def scipy_loop_rate(samples: int) -> float:
+    """Samples/s of ``bench/engine.py``'s per-sample solve_ivp driver on the nominal stage_skirt."""
+    from bench.engine import solve_ivp_run
+    model, params = compile_scenario(load(examples.path("stage_skirt.yaml")), batch=1)
+    t = time.perf_counter()
+    for _ in range(samples):
+        solve_ivp_run(model, params, 1e-9)
+    return samples / (time.perf_counter() - t)
+
+
 def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float]]:
     out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
     try:
@@ -141,6 +153,8 @@ def main() -> None:
     ap.add_argument("--only-rare", action="store_true", help="only part 3, the rare-event comparison")
     ap.add_argument("--integrator", choices=("rk4", "dopri5"), default="rk4")
     ap.add_argument("--rtol", type=float, default=1e-8, help="dopri5's (atol is 1e-3 of it)")
+    ap.add_argument("--baseline", type=int, default=3,
+                    help="samples of the per-sample scipy loop (bench/engine.py's solve_ivp DOP853, rtol 1e-9); 0: skip")
     args = ap.parse_args()
     if args.only_rare:
         return subset_vs_crude(args.rare_runs)
@@ -166,6 +180,10 @@ def main() -> None:
     (n1, t1, w1), (n2, t2, w2) = rows
     marginal = (n2 - n1) / (t2 - t1) / args.workers
     print(f"marginal rate, N={n1} to {n2}: {marginal:.1f} per worker = {marginal / core:.2f} of the core")
+    if args.baseline:
+        loop = scipy_loop_rate(args.baseline)
+        print(f"per-sample scipy loop (solve_ivp DOP853 rtol 1e-9, nominal, one process): {loop:.2f} samples/s;"
+              f" the campaign at N={n2} per worker is {n2 / t2 / args.workers / loop:.0f}x it")
     print(f"worker peak memory ratio N={n2} / N={n1}: {w2 / w1:.2f} (flat = 1)")
     if args.rare_runs:
         subset_vs_crude(args.rare_runs)
