@@ -72,8 +72,8 @@ def tail_pieces(spans: list[tuple[int, int]], workers: int) -> list[list[tuple[i
     left, at least ``SMALLEST_PIECE`` and a sixteenth of the largest span).
 
     With whole spans, a campaign of 3 chunks on 2 workers ran its last chunk on one worker while
-    the other idled (0.2 s of a 2 s run); the last pieces are small, so the workers finish
-    together. The spans stay what is written to disk (the resume keys): the pieces of a span are
+    the other idled (0.33 s of a 1.5 s run); the last pieces are small, so the workers finish
+    together (within 0.08 s). The spans stay what is written to disk (the resume keys): the pieces of a span are
     joined before its files are written, and the rows are the same, every sample being a function
     of its index.
     """

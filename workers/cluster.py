@@ -67,7 +67,7 @@ class Warm(WorkerPlugin):
     """Loads the kernel on every worker as it joins (those that replace lost ones too), in a
     thread beside its first tasks: a task that comes first waits for the same import and cache
     locks instead of paying for them again, and the worker is not held up. It also has the
-    worker's allocator keep the memory chunks free (:func:`keep_freed_memory`)."""
+    worker's allocator keep what a chunk frees for the next (:func:`keep_freed_memory`)."""
 
     name = "jettison-warm-up"
 
