@@ -58,11 +58,6 @@ def ranks(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def spearman(rank_x: np.ndarray, rank_y: np.ndarray) -> float:
-    """Spearman's rho from two rank vectors of the same samples."""
-    return float(np.dot(standardised(rank_x), standardised(rank_y)))
-
-
 def standardised(rank: np.ndarray) -> np.ndarray:
     """``rank (n,)`` centred and scaled to unit length (nan where all are tied): Spearman's rho of two
     such vectors is their dot product, so a campaign's inputs are standardised once for all its

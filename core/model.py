@@ -117,7 +117,7 @@ class Model:
 
     @property
     def max_attempts(self) -> float:
-        """Steps a sample may try, accepted or rejected: with dopri5 ``core.control.max_attempts``,
+        """Steps a sample may try, accepted or rejected: with dopri5 ``core.tableau.max_attempts``,
         with rk4 no bound (its steps are dt or longer)."""
         if self.integrator == "dopri5":
             return float(max_attempts(self.t_end, self.dt))

@@ -267,11 +267,10 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         run.attempts[idx] += 1
         over = run.attempts[idx] > model.max_attempts
         if over.any():
-            for i in idx[over]:
-                run.status[i] = FAILED
-                run.error[i] = (f"more than {model.max_attempts:.0f} dopri5 steps at t = {run.t[i]:.6g} s"
-                                f" ({ATTEMPTS_PER_DT} per dt of t_end, the work bound of SPEC 16): rtol"
-                                f" {model.rtol:g} needs steps far below dt = {model.dt:g} s")
+            _fail(run, idx[over], run.t[idx[over]],
+                  lambda t: f"more than {model.max_attempts:.0f} dopri5 steps at t = {t:.6g} s ({ATTEMPTS_PER_DT}"
+                            f" per dt of t_end, the work bound of SPEC 16): rtol {model.rtol:g} needs steps far"
+                            f" below dt = {model.dt:g} s")
             active[idx[over]] = False
             continue
         full = len(idx) == B
@@ -298,9 +297,7 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
                                                 (y1, k1, aux1, ev1, t1, dq), (ks, qs))
         fired = live & (sign0 * ev1 < 0.0)
         bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2))) & accepted
-        for i in np.flatnonzero(bad):
-            run.status[idx[i]] = FAILED
-            run.error[idx[i]] = f"non-finite state at t = {t0[i]:.6g} s (singular or diverging dynamics)"
+        _fail(run, idx[bad], t0[bad], lambda t: f"non-finite state at t = {t:.6g} s (singular or diverging dynamics)")
         good = ~bad & accepted
         gi = idx[good]
         if run.adaptive and model.clearance.n_pair:     # before t0 and y0 (views of the run's arrays) move
@@ -356,11 +353,16 @@ def _control(run: _Run, idx, t0, y0, y1, h, h0, ks, k1) -> np.ndarray:
     run.h_next[idx] = control.next_step(h, h0, norm, run.rejected[idx])
     run.rejected[idx] = ~accepted
     small = ~accepted & (run.h_next[idx] < np.maximum(control.MIN_STEP * m.dt, control.ULPS * np.abs(t0)))
-    for i in np.flatnonzero(small):
-        run.status[idx[i]] = FAILED
-        run.error[idx[i]] = (f"step size below {control.MIN_STEP:g} dt at t = {t0[i]:.6g} s for rtol "
-                             f"{m.rtol:g}, atol {m.atol:g} (singular or diverging dynamics)")
+    _fail(run, idx[small], t0[small], lambda t: f"step size below {control.MIN_STEP:g} dt at t = {t:.6g} s for rtol"
+                                                f" {m.rtol:g}, atol {m.atol:g} (singular or diverging dynamics)")
     return accepted
+
+
+def _fail(run: _Run, rows: np.ndarray, t: np.ndarray, why: Callable[[float], str]) -> None:
+    """Mark the samples ``rows (k,)`` failed, each with ``why`` of its time ``t (k,)``."""
+    run.status[rows] = FAILED
+    for i, ti in zip(rows, t, strict=True):
+        run.error[i] = why(float(ti))
 
 
 def _next_times(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:

@@ -5,10 +5,13 @@ from __future__ import annotations
 import copy
 import math
 import socket
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 
 from campaign.compute import InProcess
 from core.simulate import Result, simulate
@@ -174,6 +177,31 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def scheduler(*options: str, scheme: str = "tcp") -> tuple[str, subprocess.Popen]:
+    """A `dask scheduler` process (with ``options``) listening on a free loopback port:
+    ``(address, process)``.
+
+    Start workers only once it listens: a worker started beside it once bound the port picked
+    for the scheduler (a worker listens on a random port), the scheduler exited, and the client
+    waited on the worker for ever."""
+    for _ in range(3):
+        port = free_port()
+        proc = subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                 "--no-dashboard", *options], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            try:
+                mine = {c.laddr.port for c in psutil.Process(proc.pid).net_connections("tcp") if c.status == psutil.CONN_LISTEN}
+            except psutil.Error:
+                mine = set()
+            if port in mine:
+                return f"{scheme}://127.0.0.1:{port}", proc
+            time.sleep(0.1)
+        proc.kill()                   # it lost the port to another process, or never came up
+        proc.wait()
+    raise RuntimeError("no dask scheduler came up on a free port in 3 tries")
 
 
 # documents shared by the engine, scenario and api tests

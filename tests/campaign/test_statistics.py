@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from campaign.statistics import QUANTILES, abs_ranks, clopper_pearson, describe, ranks, spearman
+from campaign.statistics import QUANTILES, abs_ranks, clopper_pearson, describe, ranks, standardised
 
 
 def test_describe_matches_scipy_quantiles_and_moments():
@@ -44,7 +44,7 @@ def test_clopper_pearson_with_no_events_is_the_rule_of_three():
 def test_spearman_matches_scipy_with_ties(pairs):
     x, y = np.array(pairs, float).T
     ref = stats.spearmanr(x, y).statistic if np.ptp(x) > 0 and np.ptp(y) > 0 else np.nan
-    got = spearman(ranks(x), ranks(y))
+    got = np.dot(standardised(ranks(x)), standardised(ranks(y)))     # as campaign.assemble.sensitivity
     if np.isnan(ref):
         assert np.isnan(got)
     else:

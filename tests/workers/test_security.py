@@ -9,13 +9,13 @@ import shutil
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from distributed import Client
 from distributed.security import Security
 
+from tests.helpers import scheduler
 from workers.cluster import connect
 
 BIN = Path(sys.executable).parent
@@ -91,16 +91,10 @@ def test_external_cluster_with_mutual_tls_refuses_clients_without_the_certificat
     ca, cert, key = make_ca(tmp_path / "ours", "jettison")
     other = make_ca(tmp_path / "theirs", "intruder")
     tls = ["--tls-ca-file", ca, "--tls-cert", cert, "--tls-key", key]
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    address = f"tls://127.0.0.1:{port}"
-    procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
-                               "--protocol", "tls", *tls], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    address, first = scheduler("--protocol", "tls", *tls, scheme="tls")
+    port = int(address.rsplit(":", 1)[1])
+    procs = [first]
     try:
-        deadline = time.monotonic() + 60
-        while port not in listening() and time.monotonic() < deadline:
-            time.sleep(0.2)
         procs.append(subprocess.Popen([BIN / "dask", "worker", address, "--nthreads", "1", "--no-dashboard",
                                        "--host", "127.0.0.1", *tls], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         with connect(address, tls=(ca, cert, key)) as client:
