@@ -50,10 +50,13 @@ def ranks(x: np.ndarray) -> np.ndarray:
     first = np.empty(len(x), bool)
     first[:1] = True
     np.not_equal(xs[1:], xs[:-1], out=first[1:])
+    out = np.empty(len(x))
+    if first.all():     # no ties (a continuous metric): half the time of the general case
+        out[order] = np.arange(1.0, len(x) + 1.0)
+        return out
     group = np.cumsum(first) - 1
     start = np.flatnonzero(first)
     count = np.diff(np.append(start, len(x)))
-    out = np.empty(len(x))
     out[order] = (start + 0.5 * (count - 1) + 1.0)[group]
     return out
 

@@ -7,6 +7,7 @@ Each number is read through its scenario path (``scenario.paths``), so a dispers
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -376,6 +377,27 @@ def _geometry(V: Values, body: str, g) -> dict:
             "r": V.num(f"{base}.radius", g.radius)}
 
 
+def _per_sample(fn: Callable[..., np.ndarray], x: np.ndarray, *args: Any, **kwargs: Any) -> np.ndarray:
+    """``fn(x, *args, **kwargs)`` for a function of each sample's rows of ``x (B, ...)`` (a repeat,
+    a tile); of one sample's rows, broadcast, when ``x`` is such a broadcast (see ``_join``)."""
+    if x.strides[0] == 0:
+        one = fn(x[:1], *args, **kwargs)
+        return np.broadcast_to(one, x.shape[:1] + one.shape[1:])
+    return fn(x, *args, **kwargs)
+
+
+def _join(parts: list[np.ndarray], B: int) -> np.ndarray:
+    """``np.concatenate(parts, axis=1)`` in C order, and one sample's rows broadcast when every
+    part is (non-dispersed geometry): numpy laid the concatenation of broadcast parts out batch
+    fastest, and copying those rows into the kernel's parameter block took 12 ms of a 4096-sample
+    chunk's 27 ms."""
+    if all(p.strides[0] == 0 for p in parts):
+        one = np.concatenate([p[:1] for p in parts], axis=1)
+        return np.broadcast_to(one, (B,) + one.shape[1:])
+    out = np.empty((B, sum(p.shape[1] for p in parts)) + parts[0].shape[2:], np.result_type(*parts))
+    return np.concatenate(parts, axis=1, out=out)
+
+
 def _clearance(sc: Scenario, V: Values, P: dict, body_index: dict) -> ClearanceModel:
     geo = {(b.name, g.name): g for b in sc.bodies for g in b.geometry}
     per_kind: dict[str, dict[str, list]] = {k: {"pair": [], "bodies": []} for k in ("ps", "pc", "pt", "cc")}
@@ -399,13 +421,13 @@ def _clearance(sc: Scenario, V: Values, P: dict, body_index: dict) -> ClearanceM
             if g2["kind"] == "points":
                 n2 = g2["p"].shape[1]
                 add("ps", i, *bodies, n1 * n2,
-                    p=np.repeat(g1["p"], n2, axis=1), pr=np.repeat(g1["r"], n2, axis=1),
-                    a=np.tile(g2["p"], (1, n1, 1)), r=np.tile(g2["r"], (1, n1)))
+                    p=_per_sample(np.repeat, g1["p"], n2, axis=1),
+                    pr=_per_sample(np.repeat, g1["r"], n2, axis=1),
+                    a=_per_sample(np.tile, g2["p"], (1, n1, 1)),
+                    r=_per_sample(np.tile, g2["r"], (1, n1)))
             else:
                 kind = "pc" if g2["kind"] == "capsule" else "pt"
-                a = np.repeat(g2["a"][:, None], n1, axis=1)
-                b = np.repeat(g2["b"][:, None], n1, axis=1)
-                r = np.repeat(g2["r"][:, None], n1, axis=1)
+                a, b, r = (_per_sample(np.repeat, g2[k][:, None], n1, axis=1) for k in "abr")
                 cols = dict(p=g1["p"], pr=g1["r"], a=a, b=b, r=r)
                 if kind == "pt":
                     nominal = g1.get("nominal", False) and g2.get("nominal", False)
@@ -424,7 +446,7 @@ def _clearance(sc: Scenario, V: Values, P: dict, body_index: dict) -> ClearanceM
         rows[kind] = np.array(d["pair"], int)
         bods[kind] = np.array(d["bodies"], int).reshape(-1, 2)
         for name, parts in arrays[kind].items():
-            P[f"cl_{kind}_{name}"] = np.concatenate(parts, axis=1)
+            P[f"cl_{kind}_{name}"] = _join(parts, V.B)
         order += [(p, kind, k) for k, p in enumerate(d["pair"])]
     order.sort()
     for kind in rows:

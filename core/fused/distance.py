@@ -23,7 +23,13 @@ def _present(model):
 
 def _points(model, params, d):
     """Per row four points ``(B, R, 4, 3)``: a tube's unit axis in its free fourth slot (no root
-    per point and step), zeros in unused slots."""
+    per point and step), zeros in unused slots. When the geometry is one sample's broadcast
+    (not dispersed), so is this: 16 ms of a 4096-sample chunk's parameter rows otherwise."""
+    arrays = [params[f"cl_{name}_{n}"] for _, name, _ in _present(model) for n in _POINTS[name]]
+    B = len(params["body_mass"])
+    if B > 1 and arrays and all(a.strides[0] == 0 for a in arrays):
+        one = _points(model, params.take(np.zeros(1, int)), d)
+        return np.broadcast_to(one, (B,) + one.shape[1:])
     out = []
     for _, name, _ in _present(model):
         p4 = np.stack([params[f"cl_{name}_{n}"] for n in _POINTS[name]], axis=2)
