@@ -10,7 +10,8 @@ with dt 0.05 s, the largest step while anything acts). In one run it measures
 1. the core: ``simulate`` on one dispersed batch of ``chunk-size`` samples (parameters compiled
    beforehand), samples per second, in this process alone and in ``workers`` processes at once
    (the machine's rate per core when every core runs the kernel, as the campaign's workers do:
-   two kernels on two cores share the memory system, ~10 % slower each here);
+   two kernels on two cores share the memory system, ~10 % slower each here), and what a chunk
+   costs outside the kernel (``outside_kernel_ms``);
 2. the whole campaign (sampling, screening, compilation, simulation, chunk files, final tables,
    statistics, histories) on ``workers`` local single-threaded worker processes, for ``small``
    and ``samples`` samples, samples per second from the first task to the last table, the cluster
@@ -18,7 +19,11 @@ with dt 0.05 s, the largest step while anything acts). In one run it measures
    and the marginal rate, ``(samples - small) / (T(samples) - T(small))``, without the fixed costs;
 
 and prints the campaign's rate per worker as a fraction of the core's rate with every core busy
-(issue 13's targets: >= 0.75 at 10^4, >= 0.9 at 10^5), with the peak resident memory of this
+(issue 13's targets: >= 0.75 at 10^4, >= 0.9 at 10^5). The machine's speed drifts by tens of
+per cent within minutes here, so the core with every core busy is measured before, between and
+after the two campaigns, and each campaign is set against the mean of the two measurements that
+bracket it (the marginal rate against the mean of all three); the three are printed, so a run
+whose machine changed speed under it shows as such. With the peak resident memory of this
 process and of each worker for both sizes (flat in N: chunks go to disk as they finish and the
 final tables are streamed), and against the per-sample scipy loop of ``bench/engine.py``
 (solve_ivp's DOP853 at rtol 1e-9 from event to event, the nominal sample, ``baseline`` times).
@@ -68,6 +73,44 @@ def core_rate(sc, batch: int) -> float:
     t = time.perf_counter()
     simulate(model, params)
     return batch / (time.perf_counter() - t)
+
+
+def outside_kernel_ms(sc, chunk_size: int, chunks: int = 6) -> float:
+    """Milliseconds a chunk of ``chunk_size`` costs outside the kernel in one process, the least of
+    ``chunks`` chunks: its inputs, screening, compilation, parameter rows and tables (a worker's
+    part) and its two sealed files (the driver's). Unlike the ratios below this hardly moves with
+    the machine's speed of the moment, so it is the figure to compare builds by."""
+    import core.fused.indexing as indexing
+    from campaign.chunk import Plan, run_chunk
+    from campaign.parquet import write_sealed
+    inside = [0.0]
+    compiled = indexing.compiled
+
+    def timed(*args):               # the kernel's compiled entry point, timed (core.fused.integrate calls it)
+        kernel = compiled(*args)
+
+        def call(*a):
+            start = time.perf_counter()
+            kernel(*a)
+            inside[0] += time.perf_counter() - start
+        return call
+    plan = Plan.of(with_sampling(sc, chunk_size * (chunks + 1), None))
+    out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
+    indexing.compiled = timed
+    try:
+        best = np.inf
+        for k in range(chunks + 1):
+            inside[0] = 0.0
+            start = time.perf_counter()
+            chunk = run_chunk(plan, k * chunk_size, (k + 1) * chunk_size)
+            write_sealed(out / "inputs.parquet", chunk.inputs)
+            write_sealed(out / "samples.parquet", chunk.samples)
+            if k:                   # the first one warms
+                best = min(best, time.perf_counter() - start - inside[0])
+        return 1e3 * best
+    finally:
+        indexing.compiled = compiled
+        shutil.rmtree(out, ignore_errors=True)
 
 
 def scenario(simulation: dict):
@@ -164,22 +207,29 @@ def main() -> None:
     print(f"stage_skirt, {args.integrator} {simulation}")
     core_rate(base, 64)                               # warm-up: imports, caches
     alone = core_rate(base, args.chunk_size)
-    core = core_rate_all_cores(args.chunk_size, args.workers, simulation)
-    print(f"core, B={args.chunk_size}: {alone:.1f} samples/s in one process alone, {core:.1f} per process"
-          f" with {args.workers} at once (the baseline below)")
+    print(f"a chunk of {args.chunk_size} outside the kernel: {outside_kernel_ms(base, args.chunk_size):.1f} ms"
+          f" (the kernel alone takes {1e3 * args.chunk_size / alone:.0f} ms for it)")
+    cores = [core_rate_all_cores(args.chunk_size, args.workers, simulation)]
+    print(f"core, B={args.chunk_size}: {alone:.1f} samples/s in one process alone, {cores[0]:.1f} per process"
+          f" with {args.workers} at once (the baseline below, measured again after each campaign)")
     rows = []
     for n in (args.small, args.samples):
         sc = with_sampling(base, n, None)
         with connect(n_workers=args.workers) as client:
             elapsed, mem = campaign_rate(sc, client, args.chunk_size)
+        cores.append(core_rate_all_cores(args.chunk_size, args.workers, simulation))
+        core = (cores[-2] + cores[-1]) / 2
         per_worker = n / elapsed / args.workers
         rows.append((n, elapsed, max(mem)))
         print(f"campaign N={n}: {elapsed:.2f} s, {n / elapsed:.1f} samples/s on {args.workers} workers ="
-              f" {per_worker:.1f} per worker = {per_worker / core:.2f} of the core ({per_worker / alone:.2f} of it"
-              f" alone); peak RSS driver {peak_mib():.0f} MiB, worker {max(mem):.0f} MiB")
+              f" {per_worker:.1f} per worker = {per_worker / core:.2f} of the core ({core:.1f}, the mean of"
+              f" {cores[-2]:.1f} before and {cores[-1]:.1f} after); peak RSS driver {peak_mib():.0f} MiB,"
+              f" worker {max(mem):.0f} MiB")
     (n1, t1, w1), (n2, t2, w2) = rows
     marginal = (n2 - n1) / (t2 - t1) / args.workers
-    print(f"marginal rate, N={n1} to {n2}: {marginal:.1f} per worker = {marginal / core:.2f} of the core")
+    core = float(np.mean(cores))
+    print(f"marginal rate, N={n1} to {n2}: {marginal:.1f} per worker = {marginal / core:.2f} of the core ({core:.1f};"
+          f" its three measurements spread {100 * (max(cores) - min(cores)) / core:.0f} % of it)")
     if args.baseline:
         loop = scipy_loop_rate(args.baseline)
         print(f"per-sample scipy loop (solve_ivp DOP853 rtol 1e-9, nominal, one process): {loop:.2f} samples/s;"

@@ -52,7 +52,7 @@ def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str]) -> Pa
     schema = pq.read_schema(parts[0])
     schema = schema.with_metadata({**schema.metadata, **{k.encode(): v.encode() for k, v in meta.items()}})
     tmp = target.with_name(f".{target.name}.tmp")
-    with pq.ParquetWriter(tmp, schema) as writer:
+    with pq.ParquetWriter(tmp, schema, use_dictionary=parquet.dictionary_columns(schema)) as writer:
         for p in parts:
             writer.write_table(pq.read_table(p).cast(schema))
     tmp.replace(target)

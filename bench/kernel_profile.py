@@ -1,0 +1,111 @@
+"""Where the compiled kernel spends its time, by source file: a sampling profile with perf.
+
+    python bench/kernel_profile.py [--scenario stage_skirt.yaml] [--batch 2000] [--reps 4]
+
+Needs Linux ``perf`` and binutils (``nm``, ``addr2line``). The kernel is compiled afresh with
+``NUMBA_DEBUGINFO=1`` in a temporary cache (2-3 minutes), run under ``perf record``, and every
+sample whose instruction pointer falls in the kernel's code is mapped back to a source line
+through the compiled object's debug information. numba attributes the code of a function inlined
+into a compiled one (the ``inline="always"`` helpers of ``core.fused.vec`` and of the element
+modules) to the file of the compiled function, so the table is by compiled function group:
+``stepper.py`` (the loop, the stages' arithmetic, events, metrics), ``forces.py`` (the
+right-hand side with its kinematics and force elements), ``constraints.py`` (the CFE solve),
+``distance.py`` (clearance).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MARK = "JETTISON_KERNEL_PROFILE_OUT"
+
+
+def _inside(args: argparse.Namespace, out: Path) -> None:
+    """Run under perf: compile, run the batches, and write the kernel's object and load address."""
+    sys.path.insert(0, str(ROOT))
+    import numpy as np
+
+    from campaign.sampling import Design
+    from core.fused import stepper
+    from core.simulate import simulate
+    from jettison import examples
+    from jettison.cli import with_sampling
+    from scenario.compile import compile_scenario
+    from scenario.validation import load
+
+    sc = with_sampling(load(examples.path(args.scenario)), args.batch + 1, None)
+    model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(1, args.batch + 1)), args.batch)
+    simulate(model, params)                       # compiles
+    start = time.perf_counter()
+    for _ in range(args.reps):
+        simulate(model, params)
+    rate = args.reps * args.batch / (time.perf_counter() - start)
+    lib = next(iter(stepper.run.overloads.values())).library
+    obj = out / "kernel.o"
+    obj.write_bytes(lib._get_compiled_object())   # private numba API: the object code of the kernel
+    syms = [ln.split() for ln in subprocess.run(["nm", "-S", "--defined-only", str(obj)], capture_output=True,
+                                                 text=True, check=True).stdout.splitlines()]
+    name, offset = next((s[3], int(s[0], 16)) for s in syms if len(s) == 4 and s[2] == "T")
+    base = lib.get_pointer_to_function(name) - offset
+    (out / "kernel.json").write_text(json.dumps({"pid": os.getpid(), "base": base, "rate": rate}))
+
+
+def _report(out: Path) -> None:
+    info = json.loads((out / "kernel.json").read_text())
+    obj = out / "kernel.o"
+    rows = [ln.split() for ln in subprocess.run(["objdump", "-h", str(obj)], capture_output=True, text=True,
+                                                check=True).stdout.splitlines()]
+    sizes = {r[1]: int(r[2], 16) for r in rows if len(r) > 2 and r[0].isdigit()}
+    section = ".ltext" if sizes.get(".ltext") else ".text"      # numba's large code model on x86-64
+    size = sizes[section]
+    script = subprocess.run(["perf", "script", "-i", str(out / "perf.data"), "-F", "pid,ip"], capture_output=True,
+                            text=True, check=True).stdout
+    hits: collections.Counter[int] = collections.Counter()
+    total = 0
+    for ln in script.splitlines():
+        pid, ip = ln.split()
+        if int(pid) == info["pid"]:
+            total += 1
+            off = int(ip, 16) - info["base"]
+            if 0 <= off < size:
+                hits[off] += 1
+    offsets = sorted(hits)
+    lines = subprocess.run(["addr2line", "-e", str(obj), "-j", section, *map(hex, offsets)], capture_output=True,
+                           text=True, check=True).stdout.splitlines()
+    by_file: collections.Counter[str] = collections.Counter()
+    for off, where in zip(offsets, lines, strict=True):
+        by_file[Path(where.split(":")[0]).name] += hits[off]
+    inside = sum(hits.values())
+    print(f"kernel rate under the profiler: {info['rate']:.0f} samples/s; {inside} of the process's {total}"
+          f" samples in the kernel ({100 * inside / max(total, 1):.0f} %)")
+    for name, n in by_file.most_common():
+        print(f"{100 * n / inside:5.1f} %  {name}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenario", default="stage_skirt.yaml")
+    ap.add_argument("--batch", type=int, default=2000)
+    ap.add_argument("--reps", type=int, default=4)
+    args = ap.parse_args()
+    if os.environ.get(MARK):
+        return _inside(args, Path(os.environ[MARK]))
+    with tempfile.TemporaryDirectory(prefix="jettison-kernel-profile-") as tmp:
+        out = Path(tmp)
+        env = {**os.environ, MARK: tmp, "NUMBA_DEBUGINFO": "1", "NUMBA_CACHE_DIR": str(out / "cache")}
+        subprocess.run(["perf", "record", "-q", "-F", "1000", "-o", str(out / "perf.data"), sys.executable,
+                        __file__, *sys.argv[1:]], env=env, check=True)
+        _report(out)
+
+
+if __name__ == "__main__":
+    main()
