@@ -2,10 +2,10 @@
 
     python bench/kernel_profile.py [--scenario stage_skirt.yaml] [--batch 2000] [--reps 4]
 
-Needs Linux ``perf`` and binutils (``nm``, ``addr2line``). The kernel is compiled afresh with
-``NUMBA_DEBUGINFO=1`` in a temporary cache (2-3 minutes), run under ``perf record``, and every
-sample whose instruction pointer falls in the kernel's code is mapped back to a source line
-through the compiled object's debug information. numba attributes the code of a function inlined
+Needs Linux ``perf`` and binutils (``nm``, ``objdump``, ``addr2line``). The kernel is compiled
+afresh with ``NUMBA_DEBUGINFO=1`` in a temporary cache (2-3 minutes), loaded from it in a run
+under ``perf record``, and every sample whose instruction pointer falls in the kernel's code is
+mapped back to a source line through the compiled object's debug information. numba attributes the code of a function inlined
 into a compiled one (the ``inline="always"`` helpers of ``core.fused.vec`` and of the element
 modules) to the file of the compiled function, so the table is by compiled function group:
 ``stepper.py`` (the loop, the stages' arithmetic, events, metrics), ``forces.py`` (the
@@ -48,10 +48,14 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
     start = time.perf_counter()
     for _ in range(args.reps):
         simulate(model, params)
-    rate = args.reps * args.batch / (time.perf_counter() - start)
+    rate = args.reps * args.batch / max(time.perf_counter() - start, 1e-9)
     lib = next(iter(stepper.run.overloads.values())).library
     obj = out / "kernel.o"
-    obj.write_bytes(lib._get_compiled_object())   # private numba API: the object code of the kernel
+    if not obj.exists():
+        # the first run compiles; its object code (a private numba API) is that of the cached
+        # kernel, which the profiled run loads as one block of code at a known address
+        obj.write_bytes(lib._get_compiled_object())
+        return
     syms = [ln.split() for ln in subprocess.run(["nm", "-S", "--defined-only", str(obj)], capture_output=True,
                                                  text=True, check=True).stdout.splitlines()]
     name, offset = next((s[3], int(s[0], 16)) for s in syms if len(s) == 4 and s[2] == "T")
@@ -102,6 +106,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="jettison-kernel-profile-") as tmp:
         out = Path(tmp)
         env = {**os.environ, MARK: tmp, "NUMBA_DEBUGINFO": "1", "NUMBA_CACHE_DIR": str(out / "cache")}
+        subprocess.run([sys.executable, __file__, "--reps", "0", "--batch", "10"], env=env, check=True)
         subprocess.run(["perf", "record", "-q", "-F", "1000", "-o", str(out / "perf.data"), sys.executable,
                         __file__, *sys.argv[1:]], env=env, check=True)
         _report(out)
