@@ -29,6 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 MARK = "JETTISON_KERNEL_PROFILE_OUT"
 
 
+def _output(*cmd: str) -> str:
+    return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+
+
 def _inside(args: argparse.Namespace, out: Path) -> None:
     """Run under perf: compile, run the batches, and write the kernel's object and load address."""
     sys.path.insert(0, str(ROOT))
@@ -56,8 +60,7 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
         # kernel, which the profiled run loads as one block of code at a known address
         obj.write_bytes(lib._get_compiled_object())
         return
-    syms = [ln.split() for ln in subprocess.run(["nm", "-S", "--defined-only", str(obj)], capture_output=True,
-                                                 text=True, check=True).stdout.splitlines()]
+    syms = [ln.split() for ln in _output("nm", "-S", "--defined-only", str(obj)).splitlines()]
     name, offset = next((s[3], int(s[0], 16)) for s in syms if len(s) == 4 and s[2] == "T")
     base = lib.get_pointer_to_function(name) - offset
     (out / "kernel.json").write_text(json.dumps({"pid": os.getpid(), "base": base, "rate": rate}))
@@ -66,13 +69,11 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
 def _report(out: Path) -> None:
     info = json.loads((out / "kernel.json").read_text())
     obj = out / "kernel.o"
-    rows = [ln.split() for ln in subprocess.run(["objdump", "-h", str(obj)], capture_output=True, text=True,
-                                                check=True).stdout.splitlines()]
+    rows = [ln.split() for ln in _output("objdump", "-h", str(obj)).splitlines()]
     sizes = {r[1]: int(r[2], 16) for r in rows if len(r) > 2 and r[0].isdigit()}
     section = ".ltext" if sizes.get(".ltext") else ".text"      # numba's large code model on x86-64
     size = sizes[section]
-    script = subprocess.run(["perf", "script", "-i", str(out / "perf.data"), "-F", "pid,ip"], capture_output=True,
-                            text=True, check=True).stdout
+    script = _output("perf", "script", "-i", str(out / "perf.data"), "-F", "pid,ip")
     hits: collections.Counter[int] = collections.Counter()
     total = 0
     for ln in script.splitlines():
@@ -83,8 +84,7 @@ def _report(out: Path) -> None:
             if 0 <= off < size:
                 hits[off] += 1
     offsets = sorted(hits)
-    lines = subprocess.run(["addr2line", "-e", str(obj), "-j", section, *map(hex, offsets)], capture_output=True,
-                           text=True, check=True).stdout.splitlines()
+    lines = _output("addr2line", "-e", str(obj), "-j", section, *map(hex, offsets)).splitlines()
     by_file: collections.Counter[str] = collections.Counter()
     for off, where in zip(offsets, lines, strict=True):
         by_file[Path(where.split(":")[0]).name] += hits[off]

@@ -96,7 +96,6 @@ def test_tables_read_back_with_pyarrow_pandas_and_duckdb_with_units(known):
     assert {"x", "qw", "p", "joint_force.j", "clearance.gap"} <= set(hist.columns)
 
 
-
 def test_only_text_columns_are_dictionary_encoded(known):
     """campaign.parquet.dictionary_columns: statuses, errors and warnings get a dictionary, numbers
     are written plain (the per-column dictionary Parquet tries by default, then drops for floats
@@ -104,17 +103,18 @@ def test_only_text_columns_are_dictionary_encoded(known):
     out, _ = known
     files = [out / "samples.parquet", out / "inputs.parquet", *sorted((out / "chunks").rglob("samples-*.parquet"))[:2]]
     assert len(files) == 4
+    columns = {}
     for path in files:
-        md = pq.ParquetFile(path).metadata
-        for i in range(md.num_columns):
-            col = md.row_group(0).column(i)
+        group = pq.ParquetFile(path).metadata.row_group(0)
+        columns[path] = [group.column(i) for i in range(group.num_columns)]
+        for col in columns[path]:
             dictionary = any("DICTIONARY" in e for e in col.encodings)
             text = col.physical_type == "BYTE_ARRAY"
             assert dictionary == text, f"{path.name}: {col.path_in_schema} {col.physical_type} {col.encodings}"
-    assert {"status", "warnings.list.element"} <= {pq.ParquetFile(files[0]).metadata.row_group(0).column(i).path_in_schema
-                                                   for i in range(pq.ParquetFile(files[0]).metadata.num_columns)}
+    assert {"status", "warnings.list.element"} <= {col.path_in_schema for col in columns[files[0]]}
     n_ok = duckdb.sql(f"select count(*) from read_parquet('{files[0]}') where status = 'ok'").fetchall()[0][0]
     assert n_ok == (pd.read_parquet(files[0])["status"] == "ok").sum()
+
 
 def test_same_rows_whatever_the_chunk_size_and_worker_count(tmp_path, client):
     doc = kickoff_campaign(samples=5000, t_end=0.06)

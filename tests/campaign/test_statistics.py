@@ -60,7 +60,6 @@ def test_ranks_are_scipys_average_ranks(values):
     np.testing.assert_array_equal(ranks(x), stats.rankdata(x))
 
 
-
 @pytest.mark.parametrize("tied", [False, True])
 def test_ranks_of_a_large_sample_with_and_without_ties(tied):
     """Both branches of ``ranks`` at a campaign's size: distinct values (ranks are the inverse
@@ -69,6 +68,7 @@ def test_ranks_of_a_large_sample_with_and_without_ties(tied):
     if tied:
         x[7] = x[11]
     np.testing.assert_array_equal(ranks(x), stats.rankdata(x))
+
 
 def test_abs_ranks_order_by_magnitude_with_nan_last():
     assert abs_ranks(np.array([0.1, -0.9, np.nan, 0.5])).tolist() == [3, 1, 4, 2]

@@ -8,17 +8,14 @@ client that holds a certificate signed by its CA and refuses one without, or wit
 import shutil
 import socket
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from distributed import Client
 from distributed.security import Security
 
-from tests.helpers import scheduler
+from tests.helpers import BIN, scheduler
 from workers.cluster import connect
-
-BIN = Path(sys.executable).parent
 
 
 def listening() -> dict[int, set[str]]:
