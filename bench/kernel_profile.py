@@ -1,6 +1,7 @@
 """Where the compiled kernel spends its time, by source file: a sampling profile with perf.
 
-    python bench/kernel_profile.py [--scenario stage_skirt.yaml] [--batch 2000] [--reps 4]
+    python bench/kernel_profile.py [--scenario stage_skirt.yaml] [--batch 2000] [--reps 4] [--lines 0]
+                                   [--set simulation.dt=5e-4 ...]
 
 Needs Linux ``perf`` and binutils (``nm``, ``objdump``, ``addr2line``). The kernel is compiled
 afresh with ``NUMBA_DEBUGINFO=1`` in a temporary cache (2-3 minutes), loaded from it in a run
@@ -10,7 +11,9 @@ into a compiled one (the ``inline="always"`` helpers of ``core.fused.vec`` and o
 modules) to the file of the compiled function, so the table is by compiled function group:
 ``stepper.py`` (the loop, the stages' arithmetic, events, metrics), ``forces.py`` (the
 right-hand side with its kinematics and force elements), ``constraints.py`` (the CFE solve),
-``distance.py`` (clearance).
+``distance.py`` (clearance). ``--lines N`` adds the N source lines with the most samples (an
+inlined helper's lines are those of its own file, named by the compiled function's); ``--set``
+changes one scenario field for the run (a dotted path into the YAML document, a YAML value).
 """
 
 from __future__ import annotations
@@ -33,6 +36,22 @@ def _output(*cmd: str) -> str:
     return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
 
 
+def _scenario(name: str, changes: list[str]):
+    """The bundled example ``name`` with each ``path=value`` of ``changes`` set in its document."""
+    from jettison import examples
+    from scenario import yamldoc
+    from scenario.validation import load_document, validate
+    doc = load_document(examples.path(name))
+    for change in changes:
+        path, value = change.split("=", 1)
+        *parents, last = path.split(".")
+        node = doc
+        for key in parents:
+            node = node[int(key)] if isinstance(node, list) else node[key]
+        node[int(last) if isinstance(node, list) else last] = yamldoc.load(value, 1 << 16)
+    return validate(doc)
+
+
 def _inside(args: argparse.Namespace, out: Path) -> None:
     """Run under perf: compile, run the batches, and write the kernel's object and load address."""
     sys.path.insert(0, str(ROOT))
@@ -41,12 +60,10 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
     from campaign.sampling import Design
     from core.fused import stepper
     from core.simulate import simulate
-    from jettison import examples
     from jettison.cli import with_sampling
     from scenario.compile import compile_scenario
-    from scenario.validation import load
 
-    sc = with_sampling(load(examples.path(args.scenario)), args.batch + 1, None)
+    sc = with_sampling(_scenario(args.scenario, args.set), args.batch + 1, None)
     model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(1, args.batch + 1)), args.batch)
     simulate(model, params)                       # compiles
     start = time.perf_counter()
@@ -66,7 +83,7 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
     (out / "kernel.json").write_text(json.dumps({"pid": os.getpid(), "base": base, "rate": rate}))
 
 
-def _report(out: Path) -> None:
+def _report(out: Path, lines: int) -> None:
     info = json.loads((out / "kernel.json").read_text())
     obj = out / "kernel.o"
     rows = [ln.split() for ln in _output("objdump", "-h", str(obj)).splitlines()]
@@ -84,15 +101,24 @@ def _report(out: Path) -> None:
             if 0 <= off < size:
                 hits[off] += 1
     offsets = sorted(hits)
-    lines = _output("addr2line", "-e", str(obj), "-j", section, *map(hex, offsets)).splitlines()
+    places = _output("addr2line", "-e", str(obj), "-j", section, *map(hex, offsets)).splitlines()
     by_file: collections.Counter[str] = collections.Counter()
-    for off, where in zip(offsets, lines, strict=True):
+    by_line: collections.Counter[str] = collections.Counter()
+    for off, where in zip(offsets, places, strict=True):
         by_file[Path(where.split(":")[0]).name] += hits[off]
+        by_line[where.split(" ")[0]] += hits[off]
     inside = sum(hits.values())
     print(f"kernel rate under the profiler: {info['rate']:.0f} samples/s; {inside} of the process's {total}"
           f" samples in the kernel ({100 * inside / max(total, 1):.0f} %)")
     for name, n in by_file.most_common():
         print(f"{100 * n / inside:5.1f} %  {name}")
+    for where, n in by_line.most_common(lines):
+        file, _, line = where.rpartition(":")
+        text = ""
+        if line.isdigit() and Path(file).is_file():
+            source = Path(file).read_text().splitlines()
+            text = source[int(line) - 1].strip() if 0 < int(line) <= len(source) else ""
+        print(f"{100 * n / inside:5.1f} %  {Path(file).name}:{line}  {text[:90]}")
 
 
 def main() -> None:
@@ -100,16 +126,18 @@ def main() -> None:
     ap.add_argument("--scenario", default="stage_skirt.yaml")
     ap.add_argument("--batch", type=int, default=2000)
     ap.add_argument("--reps", type=int, default=4)
+    ap.add_argument("--lines", type=int, default=0, help="also print the N source lines with the most samples")
+    ap.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="change one scenario field")
     args = ap.parse_args()
     if os.environ.get(MARK):
         return _inside(args, Path(os.environ[MARK]))
     with tempfile.TemporaryDirectory(prefix="jettison-kernel-profile-") as tmp:
         out = Path(tmp)
         env = {**os.environ, MARK: tmp, "NUMBA_DEBUGINFO": "1", "NUMBA_CACHE_DIR": str(out / "cache")}
-        subprocess.run([sys.executable, __file__, "--reps", "0", "--batch", "10"], env=env, check=True)
+        subprocess.run([sys.executable, __file__, *sys.argv[1:], "--reps", "0", "--batch", "10"], env=env, check=True)
         subprocess.run(["perf", "record", "-q", "-F", "1000", "-o", str(out / "perf.data"), sys.executable,
                         __file__, *sys.argv[1:]], env=env, check=True)
-        _report(out)
+        _report(out, args.lines)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ An editable install hides packaging mistakes (a wheel once shipped without ``cor
 
 from __future__ import annotations
 
+import fcntl
 import os
 import pwd
 import shutil
@@ -17,7 +18,6 @@ import socket
 import stat
 import subprocess
 import sys
-import tempfile
 import time
 import zipfile
 from dataclasses import dataclass
@@ -110,9 +110,10 @@ def interpreter(uid: int | None) -> str:
     pytest.skip("no Python >= 3.11 that the test user may run")
 
 
-@pytest.fixture(scope="module")
-def installed():
-    base = Path(tempfile.mkdtemp(prefix="jettison-install-"))
+def build(base: Path) -> None:
+    """The wheel of a clean copy of the sources, installed alone into a fresh venv at ``base``,
+    read-only, with a home for the test user."""
+    base.mkdir()
     base.chmod(0o755)
     src, wheels, home = base / "src", base / "wheels", base / "home"
     for d in (src, wheels, home):
@@ -124,18 +125,50 @@ def installed():
     venv = base / "venv"
     subprocess.run([interpreter(uid), "-m", "venv", venv], check=True)
     shell(INSTALL, wheels, venv, base)
-    site = next((venv / "lib").glob("python*/site-packages"))
     if uid is not None:
         os.chown(home, uid, pwd.getpwuid(uid).pw_gid)
-    for p in [site, *site.rglob("*")]:                 # a read-only install, as a wheel in a system folder
+    for p in [site_of(venv), *site_of(venv).rglob("*")]:   # a read-only install, as a wheel in a system folder
         p.chmod(stat.S_IMODE(p.lstat().st_mode) & ~0o222) if not p.is_symlink() else None
-    try:
-        yield Install(base, next(wheels.glob("*.whl")), venv, site, home, uid)
-    finally:
-        for p in [site, *site.rglob("*")]:
+
+
+def site_of(venv: Path) -> Path:
+    return next((venv / "lib").glob("python*/site-packages"))
+
+
+def remove(base: Path) -> None:
+    if (base / "venv").is_dir():
+        for p in [site_of(base / "venv"), *site_of(base / "venv").rglob("*")]:
             if not p.is_symlink():
                 p.chmod(stat.S_IMODE(p.lstat().st_mode) | 0o200)
-        shutil.rmtree(base, ignore_errors=True)
+    shutil.rmtree(base, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def installed(tmp_path_factory):
+    """One install for the run. The test processes of pytest-xdist share it: the first to need it
+    builds it under a lock while the others wait (the build and the kernel's first compile take
+    minutes), and the last to finish removes it."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    shared = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
+    base, users = shared / "install", shared / "install-users"
+    with open(shared / "install.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (base / "ready").is_file():
+            remove(base)                 # a half-built one, or one removed under a later user
+            build(base)
+            (base / "ready").touch()
+        users.mkdir(exist_ok=True)
+        (users / (worker or "main")).touch()
+    try:
+        uid = other_user()
+        yield Install(base, next((base / "wheels").glob("*.whl")), base / "venv", site_of(base / "venv"),
+                      base / "home", uid)
+    finally:
+        with open(shared / "install.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            (users / (worker or "main")).unlink()
+            if not any(users.iterdir()):
+                remove(base)
 
 
 def test_wheel_holds_every_package_and_the_examples_and_nothing_generic(installed):
