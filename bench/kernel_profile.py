@@ -52,9 +52,25 @@ def _scenario(name: str, changes: list[str]):
     return validate(doc)
 
 
+def _as_released() -> None:
+    """Compile with debug lines only: numba's debug info also turns on bounds checks (undone by
+    ``NUMBA_BOUNDSCHECK=0``) and keeps every variable alive to the end of its function, which no
+    setting undoes. Either makes another binary than the one users run (dopri5 on stage_skirt ran
+    at 3,500 samples/s against 6,000, a third of its time in the dense output's weights, which the
+    released build hoists out of their loop), so the options are set as a released build has them."""
+    from numba.core import cpu
+    finalize = cpu.CPUTargetOptions.finalize
+
+    def released(self, flags, options):
+        flags.dbg_extend_lifetimes = False
+        finalize(self, flags, options)
+    cpu.CPUTargetOptions.finalize = released
+
+
 def _inside(args: argparse.Namespace, out: Path) -> None:
     """Run under perf: compile, run the batches, and write the kernel's object and load address."""
     sys.path.insert(0, str(ROOT))
+    _as_released()
     import numpy as np
 
     from campaign.sampling import Design
@@ -133,7 +149,7 @@ def main() -> None:
         return _inside(args, Path(os.environ[MARK]))
     with tempfile.TemporaryDirectory(prefix="jettison-kernel-profile-") as tmp:
         out = Path(tmp)
-        env = {**os.environ, MARK: tmp, "NUMBA_DEBUGINFO": "1", "NUMBA_CACHE_DIR": str(out / "cache")}
+        env = {**os.environ, MARK: tmp, "NUMBA_DEBUGINFO": "1", "NUMBA_BOUNDSCHECK": "0", "NUMBA_CACHE_DIR": str(out / "cache")}
         subprocess.run([sys.executable, __file__, *sys.argv[1:], "--reps", "0", "--batch", "10"], env=env, check=True)
         subprocess.run(["perf", "record", "-q", "-F", "1000", "-o", str(out / "perf.data"), sys.executable,
                         __file__, *sys.argv[1:]], env=env, check=True)

@@ -18,6 +18,7 @@ import socket
 import stat
 import subprocess
 import sys
+import tempfile
 import time
 import zipfile
 from dataclasses import dataclass
@@ -110,25 +111,31 @@ def interpreter(uid: int | None) -> str:
     pytest.skip("no Python >= 3.11 that the test user may run")
 
 
-def build(base: Path) -> None:
-    """The wheel of a clean copy of the sources, installed alone into a fresh venv at ``base``,
-    read-only, with a home for the test user."""
-    base.mkdir()
+def build() -> Path:
+    """The wheel of a clean copy of the sources, installed alone into a fresh venv, read-only, with
+    a home for the test user: the folder that holds them, outside pytest's temporary folders,
+    which only their owner may enter."""
+    base = Path(tempfile.mkdtemp(prefix="jettison-install-"))
     base.chmod(0o755)
     src, wheels, home = base / "src", base / "wheels", base / "home"
-    for d in (src, wheels, home):
-        d.mkdir()
-    sources(src)
-    subprocess.run([sys.executable, "-m", "venv", base / "build-venv"], check=True)
-    shell(BUILD, wheels, base / "build-venv", src)
-    uid = other_user()
-    venv = base / "venv"
-    subprocess.run([interpreter(uid), "-m", "venv", venv], check=True)
-    shell(INSTALL, wheels, venv, base)
-    if uid is not None:
-        os.chown(home, uid, pwd.getpwuid(uid).pw_gid)
-    for p in [site_of(venv), *site_of(venv).rglob("*")]:   # a read-only install, as a wheel in a system folder
-        p.chmod(stat.S_IMODE(p.lstat().st_mode) & ~0o222) if not p.is_symlink() else None
+    try:
+        for d in (src, wheels, home):
+            d.mkdir()
+        sources(src)
+        subprocess.run([sys.executable, "-m", "venv", base / "build-venv"], check=True)
+        shell(BUILD, wheels, base / "build-venv", src)
+        uid = other_user()
+        venv = base / "venv"
+        subprocess.run([interpreter(uid), "-m", "venv", venv], check=True)
+        shell(INSTALL, wheels, venv, base)
+        if uid is not None:
+            os.chown(home, uid, pwd.getpwuid(uid).pw_gid)
+        for p in [site_of(venv), *site_of(venv).rglob("*")]:   # a read-only install, as a wheel in a system folder
+            p.chmod(stat.S_IMODE(p.lstat().st_mode) & ~0o222) if not p.is_symlink() else None
+    except BaseException:
+        remove(base)
+        raise
+    return base
 
 
 def site_of(venv: Path) -> Path:
@@ -150,13 +157,12 @@ def installed(tmp_path_factory):
     minutes), and the last to finish removes it."""
     worker = os.environ.get("PYTEST_XDIST_WORKER")
     shared = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
-    base, users = shared / "install", shared / "install-users"
+    where, users = shared / "install-path", shared / "install-users"
     with open(shared / "install.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if not (base / "ready").is_file():
-            remove(base)                 # a half-built one, or one removed under a later user
-            build(base)
-            (base / "ready").touch()
+        if not where.is_file():          # none yet, or removed by the last user before this one
+            where.write_text(str(build()))
+        base = Path(where.read_text())
         users.mkdir(exist_ok=True)
         (users / (worker or "main")).touch()
     try:
@@ -169,6 +175,7 @@ def installed(tmp_path_factory):
             (users / (worker or "main")).unlink()
             if not any(users.iterdir()):
                 remove(base)
+                where.unlink()
 
 
 def test_wheel_holds_every_package_and_the_examples_and_nothing_generic(installed):
