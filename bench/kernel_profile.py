@@ -6,14 +6,26 @@
 Needs Linux ``perf`` and binutils (``nm``, ``objdump``, ``addr2line``). The kernel is compiled
 afresh with ``NUMBA_DEBUGINFO=1`` in a temporary cache (2-3 minutes), loaded from it in a run
 under ``perf record``, and every sample whose instruction pointer falls in the kernel's code is
-mapped back to a source line through the compiled object's debug information. numba attributes the code of a function inlined
-into a compiled one (the ``inline="always"`` helpers of ``core.fused.vec`` and of the element
+mapped back to a source line through the compiled object's debug information. numba attributes
+the code of a function inlined into a compiled one (the ``inline="always"`` helpers of ``core.fused.vec`` and of the element
 modules) to the file of the compiled function, so the table is by compiled function group:
 ``stepper.py`` (the loop, the stages' arithmetic, events, metrics), ``forces.py`` (the
 right-hand side with its kinematics and force elements), ``constraints.py`` (the CFE solve),
-``distance.py`` (clearance). ``--lines N`` adds the N source lines with the most samples (an
-inlined helper's lines are those of its own file, named by the compiled function's); ``--set``
-changes one scenario field for the run (a dotted path into the YAML document, a YAML value).
+``distance.py`` (clearance).
+
+The profiled binary is not the released one, and its shares are a guide, not a measurement of
+the released kernel: with debug information numba marks every compiled function that is not
+``inline="always"`` as ``noinline`` and keeps locals on the stack (bounds checks, which it also
+turns on, are kept off here with ``NUMBA_BOUNDSCHECK=0``). On stage_skirt with dopri5 the profiled
+binary ran at 3,500 samples/s against 6,000 released, 39 % of its time in the dense output's
+``fused_weight`` called once per component, which the released build inlines and hoists out of
+the loop; numba's line-directives-only mode, which would keep the released code, aborts in LLVM
+when the object is emitted. Compare the printed rate with ``bench/engine.py``'s.
+
+``--lines N`` adds the N source lines with the most samples (a line of an inlined helper carries
+its own file's line number under the compiled function's file name: read those with care);
+``--set`` changes one scenario field for the run (a dotted path into the YAML document, a YAML
+value).
 """
 
 from __future__ import annotations
@@ -52,25 +64,9 @@ def _scenario(name: str, changes: list[str]):
     return validate(doc)
 
 
-def _as_released() -> None:
-    """Compile with debug lines only: numba's debug info also turns on bounds checks (undone by
-    ``NUMBA_BOUNDSCHECK=0``) and keeps every variable alive to the end of its function, which no
-    setting undoes. Either makes another binary than the one users run (dopri5 on stage_skirt ran
-    at 3,500 samples/s against 6,000, a third of its time in the dense output's weights, which the
-    released build hoists out of their loop), so the options are set as a released build has them."""
-    from numba.core import cpu
-    finalize = cpu.CPUTargetOptions.finalize
-
-    def released(self, flags, options):
-        flags.dbg_extend_lifetimes = False
-        finalize(self, flags, options)
-    cpu.CPUTargetOptions.finalize = released
-
-
 def _inside(args: argparse.Namespace, out: Path) -> None:
     """Run under perf: compile, run the batches, and write the kernel's object and load address."""
     sys.path.insert(0, str(ROOT))
-    _as_released()
     import numpy as np
 
     from campaign.sampling import Design
