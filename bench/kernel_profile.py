@@ -20,7 +20,7 @@ turns on, are kept off here with ``NUMBA_BOUNDSCHECK=0``). On stage_skirt with d
 binary ran at 3,500 samples/s against 6,000 released, 39 % of its time in the dense output's
 ``fused_weight`` called once per component, which the released build inlines and hoists out of
 the loop; numba's line-directives-only mode, which would keep the released code, aborts in LLVM
-when the object is emitted. Compare the printed rate with ``bench/engine.py``'s.
+when the object is emitted. The bench prints both builds' rates on the same batch.
 
 ``--lines N`` adds the N source lines with the most samples (a line of an inlined helper carries
 its own file's line number under the compiled function's file name: read those with care);
@@ -42,6 +42,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MARK = "JETTISON_KERNEL_PROFILE_OUT"
+RELEASED = "JETTISON_KERNEL_PROFILE_RELEASED"      # a run of the released build, for its rate only
 
 
 def _output(*cmd: str) -> str:
@@ -82,6 +83,9 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
     for _ in range(args.reps):
         simulate(model, params)
     rate = args.reps * args.batch / max(time.perf_counter() - start, 1e-9)
+    if os.environ.get(RELEASED):
+        (out / "released.json").write_text(json.dumps({"rate": rate}))
+        return
     lib = next(iter(stepper.run.overloads.values())).library
     obj = out / "kernel.o"
     if not obj.exists():
@@ -120,8 +124,10 @@ def _report(out: Path, lines: int) -> None:
         by_file[Path(where.split(":")[0]).name] += hits[off]
         by_line[where.split(" ")[0]] += hits[off]
     inside = sum(hits.values())
-    print(f"kernel rate under the profiler: {info['rate']:.0f} samples/s; {inside} of the process's {total}"
-          f" samples in the kernel ({100 * inside / max(total, 1):.0f} %)")
+    released = json.loads((out / "released.json").read_text())["rate"]
+    print(f"kernel rate of the profiled (debug) build under the profiler: {info['rate']:.0f} samples/s, of the"
+          f" released build without it: {released:.0f} ({info['rate'] / released:.2f}); {inside} of the process's"
+          f" {total} samples in the kernel ({100 * inside / max(total, 1):.0f} %)")
     for name, n in by_file.most_common():
         print(f"{100 * n / inside:5.1f} %  {name}")
     for where, n in by_line.most_common(lines):
@@ -149,6 +155,8 @@ def main() -> None:
         subprocess.run([sys.executable, __file__, *sys.argv[1:], "--reps", "0", "--batch", "10"], env=env, check=True)
         subprocess.run(["perf", "record", "-q", "-F", "1000", "-o", str(out / "perf.data"), sys.executable,
                         __file__, *sys.argv[1:]], env=env, check=True)
+        # the released build (the user's cache) on the same batch: how far the profiled one is from it
+        subprocess.run([sys.executable, __file__, *sys.argv[1:]], env={**os.environ, MARK: tmp, RELEASED: "1"}, check=True)
         _report(out, args.lines)
 
 
