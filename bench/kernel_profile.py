@@ -24,8 +24,8 @@ when the object is emitted. The bench prints both builds' rates on the same batc
 
 ``--lines N`` adds the N source lines with the most samples (a line of an inlined helper carries
 its own file's line number under the compiled function's file name: read those with care);
-``--set`` changes one scenario field for the run (a dotted path into the YAML document, a YAML
-value).
+``--set`` changes one scenario field for the run (its path as a dispersion target names it, e.g.
+``joints.separation_plane.release.at=0.3``; a YAML value).
 """
 
 from __future__ import annotations
@@ -50,18 +50,16 @@ def _output(*cmd: str) -> str:
 
 
 def _scenario(name: str, changes: list[str]):
-    """The bundled example ``name`` with each ``path=value`` of ``changes`` set in its document."""
+    """The bundled example ``name`` with each ``path=value`` of ``changes`` set in its document
+    (paths as dispersion targets name them, ``scenario.paths.set_path``)."""
     from jettison import examples
     from scenario import yamldoc
+    from scenario.paths import set_path
     from scenario.validation import load_document, validate
     doc = load_document(examples.path(name))
     for change in changes:
         path, value = change.split("=", 1)
-        *parents, last = path.split(".")
-        node = doc
-        for key in parents:
-            node = node[int(key)] if isinstance(node, list) else node[key]
-        node[int(last) if isinstance(node, list) else last] = yamldoc.load(value, 1 << 16)
+        set_path(doc, path, yamldoc.load(value, 1 << 16))
     return validate(doc)
 
 

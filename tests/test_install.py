@@ -10,6 +10,7 @@ An editable install hides packaging mistakes (a wheel once shipped without ``cor
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import pwd
@@ -21,6 +22,7 @@ import sys
 import tempfile
 import time
 import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,24 +160,30 @@ def installed(tmp_path_factory):
     worker = os.environ.get("PYTEST_XDIST_WORKER")
     shared = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
     where, users = shared / "install-path", shared / "install-users"
-    with open(shared / "install.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    me = users / (worker or "main")
+    with locked(shared / "install.lock"):
         if not where.is_file():          # none yet, or removed by the last user before this one
             where.write_text(str(build()))
         base = Path(where.read_text())
         users.mkdir(exist_ok=True)
-        (users / (worker or "main")).touch()
+        me.touch()
     try:
-        uid = other_user()
         yield Install(base, next((base / "wheels").glob("*.whl")), base / "venv", site_of(base / "venv"),
-                      base / "home", uid)
+                      base / "home", other_user())
     finally:
-        with open(shared / "install.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            (users / (worker or "main")).unlink()
+        with locked(shared / "install.lock"):
+            me.unlink()
             if not any(users.iterdir()):
                 remove(base)
                 where.unlink()
+
+
+@contextlib.contextmanager
+def locked(path: Path) -> Iterator[None]:
+    """Held by one test process at a time."""
+    with open(path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
 
 
 def test_wheel_holds_every_package_and_the_examples_and_nothing_generic(installed):
