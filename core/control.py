@@ -52,6 +52,28 @@ def next_step(h: np.ndarray, proposed: np.ndarray, norm: np.ndarray, rejected: n
     return np.where(norm < 1.0, accepted, h * shrink)
 
 
+def past_root(hi: np.ndarray, lo: np.ndarray, ev0: np.ndarray, ev_cut: np.ndarray, ev_end: np.ndarray,
+              sign0: np.ndarray, live: np.ndarray) -> np.ndarray:
+    """``(B,)`` fractions of the step to retake a cut step to once more, 0 where it need not be.
+
+    A step cut at an event is retaken from its start to the end ``hi (B,)`` of the bracket
+    ``[lo, hi]`` that the dense output found (``core.simulate._locate``). The retaken end differs
+    from the dense output by the step's error, so where no live column has crossed at it
+    (``ev_end (B, E)``, ``sign0`` and ``live`` as ``core.events.live`` gives them), the columns
+    that had crossed on the dense output (``ev_cut``) stop short of their roots. They would fire at
+    the start of the next step, after a full step, a bracket and a retaken step a few ulps long: 19
+    evaluations, four times in a kick-off at rtol 1e-8. So the step is retaken once more, past
+    each of those roots by twice the distance that the column's secant through the step's start
+    (``ev0``) and the dense output at ``hi`` puts it at, plus the bracket's width; at most to the
+    whole step, whose end had crossed.
+    """
+    g0, g_cut, g_end = sign0 * ev0, sign0 * ev_cut, sign0 * ev_end
+    short = live & (g_cut < 0.0) & (g_end >= 0.0)
+    dist = np.where(short, g_end / (np.where(short, g0, 1.0) - np.where(short, g_cut, 0.0)), 0.0).max(axis=1, initial=0.0)
+    ahead = np.minimum(hi + 2.0 * dist * hi + (hi - lo), 1.0)
+    return np.where((live & (g_end < 0.0)).any(axis=1), 0.0, ahead)
+
+
 def weights(theta: np.ndarray) -> list[np.ndarray]:
     """The dense output's weights of the 7 derivatives, each ``(B,)``, at fractions ``theta (B,)``."""
     return [(((row[3] * theta + row[2]) * theta + row[1]) * theta + row[0]) * theta for row in _P]
@@ -143,3 +165,19 @@ def fused_dense_increment(h, qs, theta, i):
         if r[0] != 0.0 or r[1] != 0.0 or r[2] != 0.0 or r[3] != 0.0:
             acc += fused_weight(j, theta) * qs[j, i]
     return h * acc
+
+
+@njit(**JIT)
+def fused_past_root(hi, lo, ev0, ev_cut, ev_end, sign0, live):
+    """``past_root`` of one sample: ``ev0``, ``ev_cut``, ``ev_end``, ``sign0``, ``live`` are ``(E,)``."""
+    dist = 0.0
+    for e in range(ev0.shape[0]):
+        if not live[e]:
+            continue
+        g_end = sign0[e] * ev_end[e]
+        if g_end < 0.0:
+            return 0.0
+        g_cut = sign0[e] * ev_cut[e]
+        if g_cut < 0.0:
+            dist = max(dist, g_end / (sign0[e] * ev0[e] - g_cut))
+    return min(hi + 2.0 * dist * hi + (hi - lo), 1.0)

@@ -20,6 +20,8 @@ from core import bushings, propellant, pushers, springs
 from core.dynamics import Aux, Mode
 from core.fused import header
 from core.fused import layout as fused_layout
+from core.fused.cache import njit
+from core.fused.vec import SMALL
 from core.limits import limit
 from core.model import Model, Params
 
@@ -28,6 +30,26 @@ INF = np.inf
 # ROOT_ATOL + ROOT_RTOL |t| seconds
 MAX_ROOT_ITER = 12
 ROOT_ATOL, ROOT_RTOL = 1e-13, 1e-12
+
+
+def trial(lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """``(B,)`` next trial of the Illinois iteration on the brackets ``[lo, hi] (B,)`` (fractions of the
+    step) with values ``f_lo >= 0 > f_hi`` (Illinois halves the end that stays), to a bracket of
+    ``tol (B,)``: the secant's root, kept half the tolerance inside the bracket. That is Dekker's
+    least step: once the secant has the root to within it, one trial lands on each side and the
+    bracket is closed. The trials used to be kept a thousandth of the bracket inside it, which
+    let the bracket shrink by only a thousand a trial when the secant was right: a linear
+    column took four or five trials instead of two, a spring's end of stroke on the kick-off
+    eight to twelve instead of five."""
+    theta = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+    return np.minimum(np.maximum(theta, lo + 0.5 * tol), hi - 0.5 * tol)
+
+
+@njit(**SMALL)
+def fused_trial(lo, hi, f_lo, f_hi, tol):
+    """``trial`` of one sample."""
+    theta = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+    return min(max(theta, lo + 0.5 * tol), hi - 0.5 * tol)
 
 
 class Layout(NamedTuple):

@@ -372,16 +372,20 @@ def _next_times(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
 def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end, stages):
     """Cut the steps of samples ``c`` at the first root of their live event columns.
 
-    Illinois-modified regula falsi on ``phi(theta) = min_e sign0_e * ev_e(t0 + theta h)``; the
-    step ends just past the root (the ``hi`` end of the bracket), where the fired columns are
-    the live columns that have turned negative (``core.events.live`` gives the convention). The
+    Illinois-modified regula falsi on ``phi(theta) = min_e sign0_e * ev_e(t0 + theta h)`` over the
+    live columns that have crossed at the step's end (a column that has just fired starts the
+    next step a hair above zero, and in the minimum over all live columns it bent the secant
+    towards the step's start: 12 trials instead of 8). The step ends just past the root (the
+    ``hi`` end of the bracket), where the fired columns are the live columns that have turned
+    negative (``core.events.live`` gives the convention). The
     trial states are shorter steps of the same method from the step's start with rk4. With dopri5
     they are the step's dense output (``stages``: the step's stage derivatives and rates), one
     evaluation a trial instead of six, and the step is then retaken from its start to the
     bracket's end: the cut state is a fifth-order step's, not the fourth-order extension's (ten
     times less accurate: the kick-off's separation velocity was 1.6e-5 off at rtol 1e-6). Its
-    columns decide what fires; a column the retaken step leaves a rounding short of its root fires
-    at the start of the next step.
+    columns decide what fires. The retaken step differs from the dense output by the step's error
+    and may stop short of the root: it is then retaken once more, past it (``control.past_root``);
+    a column still short fires at the start of the next step.
     """
     t0, y0, k0, q0, ev0, h = (a[c] for a in start)
     y1, k1, aux1, ev1, t1, dq = end
@@ -391,20 +395,22 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end, stages):
         ks, qs = ([x[c] for x in group] for group in stages)
         k_end, q_end = k1[c], aux1.power[c]
 
+    crossing = lv & (s0 * ev1[c] < 0.0)
+
     def phi(ev):
-        return np.where(lv, s0 * ev, np.inf).min(axis=1)
+        return np.where(crossing, s0 * ev, np.inf).min(axis=1)
 
     lo, hi = np.zeros(len(c)), np.ones(len(c))
     f_lo, f_hi = phi(ev0), phi(ev1[c])
     best = (y1[c], k1[c], _take_aux(aux1, c), ev1[c], t1[c], dq[c])
     side = np.zeros(len(c), int)
     f = run.f(mc, pc)
+    tol = (events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)) / h
     for _ in range(events.MAX_ROOT_ITER):
-        done = (hi - lo) * h <= events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)
+        done = hi - lo <= tol
         if done.all():
             break
-        width = hi - lo
-        theta = np.clip(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width, hi - 1e-3 * width)
+        theta = events.trial(lo, hi, f_lo, f_hi, tol)
         hh = theta * h
         if run.adaptive:
             yt, dqt = control.dense(y0, h, ks, k_end, theta), control.dense_increment(h, qs, q_end, theta)
@@ -423,14 +429,20 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end, stages):
         side = np.where(neg, -1, np.where(pos, 1, side))
         best = _merge(best, neg, (yt, kt, auxt, evt, tt, dqt))
     if run.adaptive:
-        cut = hi < 1.0
-        if cut.any():
+        # retaken to the bracket's end, and once more where that stops short of the root
+        theta, ev_cut = np.where(hi < 1.0, hi, 0.0), best[3]
+        for again in range(2):
+            cut = theta > 0.0
+            if not cut.any():
+                break
             pcut, mcut = pc.take(np.flatnonzero(cut)), mc.take(np.flatnonzero(cut))
-            tt = t0[cut] + hi[cut] * h[cut]
-            yt, dqt = integrator.step(run.f(mcut, pcut), t0[cut], y0[cut], hi[cut] * h[cut], k0[cut], q0[cut],
+            tt = t0[cut] + theta[cut] * h[cut]
+            yt, dqt = integrator.step(run.f(mcut, pcut), t0[cut], y0[cut], theta[cut] * h[cut], k0[cut], q0[cut],
                                       run.tableau)
             kt, auxt, evt = run.end_eval(tt, yt, mcut, pcut)
             best = _merge(best, cut, tuple(_spread(x, cut) for x in (yt, kt, auxt, evt, tt, dqt)))
+            theta[cut] = 0.0 if again else control.past_root(hi[cut], lo[cut], ev0[cut], ev_cut[cut], evt, s0[cut],
+                                                             lv[cut])
     y1, k1, ev1, t1, dq = y1.copy(), k1.copy(), ev1.copy(), t1.copy(), dq.copy()
     yb, kb, auxb, evb, tb, dqb = best
     y1[c], k1[c], ev1[c], t1[c], dq[c] = yb, kb, evb, tb, dqb

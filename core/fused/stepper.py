@@ -32,8 +32,16 @@ from core.bushings import (
 )
 from core.clearance import MIN_TIME_TIE
 from core.closest import GRID, RATE_STEP, fused_between
-from core.control import MIN_STEP, ULPS, fused_dense, fused_dense_increment, fused_error_norm, fused_next_step
-from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL
+from core.control import (
+    MIN_STEP,
+    ULPS,
+    fused_dense,
+    fused_dense_increment,
+    fused_error_norm,
+    fused_next_step,
+    fused_past_root,
+)
+from core.events import MAX_ROOT_ITER, ROOT_ATOL, ROOT_RTOL, fused_trial
 from core.fused import constraints, distance, forces, kin
 from core.fused.cache import njit
 from core.fused.constraints import (
@@ -434,28 +442,30 @@ def _finite(a):
 
 
 @njit(**JIT)
-def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live, dense):
-    """Cut the step at the first root of the live columns (``core.simulate._locate``).
+def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1, at, sign0, live, crossing,
+           dense):
+    """Cut the step at the first root of the columns ``crossing`` at its end (``core.simulate._locate``).
 
     ``T (4, N, 13)`` holds y1, k1 (the step's end, replaced by the state just past the root) and
     the trial yt, kt; ``S`` the trials' stages (not the step's: the dense output reads those);
     ``a0`` is the aux of the step's start, ``dq`` the quadratures' increments of the full step.
     With dopri5 the trials are the step's dense output: ``dense`` is (its stages ``S``, its end
     derivative, its stage rates ``qs``, the trials' rates), one evaluation a trial; then the step
-    is retaken to the bracket's end (``core.simulate._locate``).
+    is retaken to the bracket's end, and past the root where that stops short of it
+    (``core.simulate._locate``).
     Returns (end time, solver ok, the increments of the step as cut).
     """
     y1, k1, yt, kt = T[0], T[1], T[2], T[3]
     lo, hi = 0.0, 1.0
-    f_lo, f_hi = _phi(ev0, sign0, live), _phi(ev1, sign0, live)
+    f_lo, f_hi = _phi(ev0, sign0, crossing), _phi(ev1, sign0, crossing)
     side = 0
     t1 = t0 + h
     ok = True
+    tol = (ROOT_ATOL + ROOT_RTOL * abs(t0)) / h
     for _ in range(MAX_ROOT_ITER):
-        if (hi - lo) * h <= ROOT_ATOL + ROOT_RTOL * abs(t0):
+        if hi - lo <= tol:
             break
-        width = hi - lo
-        theta = min(max(hi - f_hi * width / (f_hi - f_lo), lo + 1e-3 * width), hi - 1e-3 * width)
+        theta = fused_trial(lo, hi, f_lo, f_hi, tol)
         if adaptive:
             S_step, k_end, qs, _ = dense
             fused_dense(y0, h, k0, S_step, k_end, theta, yt)
@@ -465,7 +475,7 @@ def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1
             ok &= ok_t
         tt = t0 + theta * h
         ok &= end_eval(tt, yt, kt, p, st, w, m, at, evt)
-        ft = _phi(evt, sign0, live)
+        ft = _phi(evt, sign0, crossing)
         if ft < 0.0:
             if side == -1:
                 f_lo *= 0.5
@@ -480,11 +490,17 @@ def locate(adaptive, t0, y0, k0, a0, ev0, h, dq, p, st, w, m, S, T, ev1, evt, a1
                 f_hi *= 0.5
             lo, f_lo, side = theta, ft, 1
     if adaptive and hi < 1.0:
-        ok_t, dq0, dqa = take_step(adaptive, t0, y0, hi * h, k0, a0, p, st, w, m, at, S, y1, dense[3])
-        ok &= ok_t
-        t1 = t0 + hi * h
-        ok &= end_eval(t1, y1, k1, p, st, w, m, a1, ev1)
-        dq = (dq0, dqa)
+        theta = hi
+        for again in range(2):
+            ok_t, dq0, dqa = take_step(adaptive, t0, y0, theta * h, k0, a0, p, st, w, m, at, S, y1, dense[3])
+            ok &= ok_t
+            t1 = t0 + theta * h
+            ok &= end_eval(t1, y1, k1, p, st, w, m, a1, evt)
+            dq = (dq0, dqa)
+            theta = 0.0 if again else fused_past_root(hi, lo, ev0, ev1, evt, sign0, live)
+            _copy(ev1, evt)
+            if theta == 0.0:
+                break
     return t1, ok, dq
 
 
@@ -600,8 +616,10 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
             sign0[e] = s0
             crossed |= live[e] and s0 * ev1[e] < 0.0
         if crossed:
+            for e in range(n):
+                fired[e] = live[e] and sign0[e] * ev1[e] < 0.0
             t1, ok_root, dq = locate(adaptive, t, y, k, a, ev, h, dq, p, st, w, m, S2, T, ev1, evt, a1, at, sign0,
-                                     live, (S, k_end, Q[0], Q[1]))
+                                     live, fired, (S, k_end, Q[0], Q[1]))
             ok &= ok_root
         if not (ok and _finite(y1) and _finite(k1)):
             ok = False

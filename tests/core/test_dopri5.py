@@ -22,7 +22,8 @@ import scipy.integrate._ivp.rk as scipy_rk
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from core import closest, control
+from campaign.sampling import Design
+from core import closest, control, events
 from core.dynamics import Mode, rhs
 from core.simulate import simulate
 from core.tableau import DOPRI5
@@ -57,7 +58,8 @@ def test_tableau_order_conditions():
 
 
 def test_kernel_forms_of_the_controller_and_dense_output_match_the_numpy_forms():
-    """Term by term on random states: the error norm, the next step and the dense output."""
+    """Term by term on random states: the error norm, the next step, the dense output and the
+    event bracket's trial."""
     rng = np.random.default_rng(3)
     B, N = 5, 3
     y0, y1, k1 = rng.normal(size=(3, B, N, 13))
@@ -75,6 +77,13 @@ def test_kernel_forms_of_the_controller_and_dense_output_match_the_numpy_forms()
     for n, rejected in [(0.0, False), (0.3, False), (0.3, True), (1.7, False), (np.inf, True)]:
         ours = control.next_step(np.array([0.01]), np.array([0.02]), np.array([n]), np.array([rejected]))[0]
         assert control.fused_next_step(0.01, 0.02, n, rejected) == pytest.approx(ours, rel=1e-15)
+    # the event bracket's next trial (core.events), on random brackets and tolerances
+    lo = rng.uniform(0.0, 0.5, 50)
+    hi = lo + 10.0 ** rng.uniform(-12, -0.5, 50)
+    f_lo, f_hi, tol = rng.uniform(0.0, 1.0, 50), -rng.uniform(1e-9, 1.0, 50), 10.0 ** rng.uniform(-13, -10, 50)
+    trials = events.trial(lo, hi, f_lo, f_hi, tol)
+    for i in range(50):
+        assert events.fused_trial(lo[i], hi[i], f_lo[i], f_hi[i], tol[i]) == trials[i]
     # a shortened step that could grow keeps the proposal it interrupted; one that must shrink does
     assert control.next_step(np.array([0.01]), np.array([0.5]), np.array([0.01]), np.array([False]))[0] == 0.5
     assert control.next_step(np.array([0.01]), np.array([0.5]), np.array([2.0]), np.array([False]))[0] < 0.01
@@ -104,6 +113,63 @@ def test_a_kickoff_costs_few_rejections():
         simulate_module._control = real
     assert res.steps[0] == sum(tries)
     assert len(tries) - sum(tries) <= 5, tries
+
+
+def dispersed_kickoff(n: int, rtol: float):
+    """``n`` dispersed stage_skirt samples with dopri5 (their four springs leave at four times)."""
+    sc = load(examples.path("stage_skirt.yaml"))
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["simulation"].update(integrator="dopri5", rtol=rtol, atol=1e-3 * rtol, dt=0.05)
+    sc = validate(doc)
+    return compile_scenario(sc, Design.of(sc).inputs(np.arange(1, n + 1)), n)
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8, 1e-10])
+def test_a_step_cut_at_an_event_fires_it(rtol):
+    """A cut step is retaken to the bracket's end from the dense output, and the retaken end,
+    differing from the dense output by the step's error, stopped short of the root at every
+    spring's end of stroke: the event then fired at the start of the next step, after a full step,
+    a bracket and a retaken step of a few ulps (349 evaluations a sample at rtol 1e-8, 257 now).
+    Every cut now ends past a root: some live column fires (``control.past_root``)."""
+    import core.simulate as simulate_module
+    model, params = dispersed_kickoff(8, rtol)
+    real, cuts = simulate_module._locate, []
+
+    def spy(run, c, start, sign0, live, *args):
+        out = real(run, c, start, sign0, live, *args)
+        ev1 = out[3]
+        cuts.extend((live[c] & (sign0[c] * ev1[c] < 0.0)).any(axis=1).tolist())
+        return out
+
+    simulate_module._locate = spy
+    try:
+        simulate(model, params, engine="numpy")
+    finally:
+        simulate_module._locate = real
+    assert len(cuts) >= 4 * 8 and all(cuts), (len(cuts), cuts.count(False))
+
+
+def test_past_root_retakes_past_the_root_of_a_column_whose_slope_is_off_by_up_to_half():
+    """``past_root`` extends by twice the secant's distance, plus the bracket: on a retaken
+    trajectory whose column is linear with a slope of ``kappa`` times the secant's, the new end is
+    past the root for every kappa above 1/2, and never past the whole step."""
+    rng = np.random.default_rng(11)
+    n = 2000
+    hi, g0, g_cut = rng.uniform(1e-3, 1.0, n), rng.uniform(1e-4, 1.0, n), -rng.uniform(1e-12, 1e-1, n)
+    lo = hi - rng.uniform(0.0, 1e-9, n) * hi
+    g_end = rng.uniform(0.0, 1e-6, n) * (g0 - g_cut)
+    kappa = rng.uniform(0.501, 10.0, n)
+    one, live = np.ones((n, 1)), np.ones((n, 1), bool)
+    theta = control.past_root(hi, lo, g0[:, None], g_cut[:, None], g_end[:, None], one, live)
+    slope = -kappa * (g0 - g_cut) / hi
+    inside = theta < 1.0
+    assert inside.mean() > 0.9 and (theta <= 1.0).all() and (theta > hi).all()
+    assert (g_end + slope * (theta - hi))[inside].max() < 0.0
+    # a retaken end that has crossed fires now: no second retake
+    assert (control.past_root(hi, lo, g0[:, None], g_cut[:, None], -g_end[:, None] - 1e-12, one, live) == 0.0).all()
+    for i in range(20):
+        assert control.fused_past_root(hi[i], lo[i], g0[i:i + 1], g_cut[i:i + 1], g_end[i:i + 1], one[i],
+                                       live[i]) == pytest.approx(theta[i], rel=1e-15)
 
 
 def free_flight(rtol: float) -> dict:
@@ -233,6 +299,21 @@ def test_both_engines_take_the_same_dopri5_steps(name):
         np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), rtol=tol, atol=tol, err_msg=field)
     # a minimum inside a step is flat: its time is set to the square root of rounding
     np.testing.assert_allclose(fast.clearance_min_time, ref.clearance_min_time, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-10])
+def test_both_engines_take_the_same_dopri5_steps_on_dispersed_samples(rtol):
+    """The same on eight dispersed kick-offs, whose springs leave one at a time: four located
+    events a sample, each retaken once more past its root."""
+    from tests.core.test_fused import FIELDS, both
+    fast, ref = both(*dispersed_kickoff(8, rtol))
+    assert fast.status.tolist() == ref.status.tolist()
+    np.testing.assert_array_equal(fast.steps, ref.steps)
+    for field in FIELDS:
+        # a minimum inside a step is flat: its time is set to the square root of rounding
+        tol = 1e-6 if field == "clearance_min_time" else 1e-9
+        np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), rtol=tol, atol=tol, equal_nan=True,
+                                   err_msg=field)
 
 
 @pytest.mark.parametrize("engine", ENGINES)

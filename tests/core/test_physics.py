@@ -148,6 +148,31 @@ def test_force_limit_release_is_located_in_the_step(engine):
     assert res.joint_force_max[0, 0] == pytest.approx(1000.0, rel=1e-8)
 
 
+@pytest.mark.parametrize("force_limit", [777.7, 1234.5])
+def test_a_linear_event_column_is_bracketed_in_two_trials(monkeypatch, force_limit):
+    """The ramp's force-limit column is linear in time, so the first secant trial is its root to
+    rounding, t* = limit M / (m_A 1e4), off the 1 ms grid; with Dekker's least step of half the
+    tolerance (``core.events.trial``) the second closes the bracket to 1e-12 s, where regula
+    falsi kept a thousandth of the bracket from its ends and took four or five."""
+    from core import events
+    weld = dict(WELD, release={"force_limit": force_limit})
+    th = {"name": "t", "type": "thruster", "body": "b", "point": [1.2, 0, 0], "direction": [1, 0, 0],
+          "thrust": {"time": [0.0, 1.0], "force": [0.0, 1.0e4]}}
+    doc = two_bodies([weld], [th], t_end=0.3)
+    doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
+    real, trials = events.trial, []
+
+    def counting(*args):
+        trials.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(events, "trial", counting)
+    res, _, params = run(doc, history=(), engine="numpy")
+    m = params["body_mass"][0]
+    assert res.joint_release_time[0, 0] == pytest.approx(force_limit * m.sum() / (m[0] * 1.0e4), abs=1e-12)
+    assert len(trials) == 2
+
+
 def test_travel_limit_releases_slider_and_starts_thruster_after_release(engine):
     """A slider pushed by a constant 400 N: travel = F t^2 / (2 mu); released at 0.05 m, a
     thruster waiting for the release starts 10 ms later."""
