@@ -6,9 +6,20 @@ forward difference along the state's derivative); a pair whose clearance fell at
 and rises at its end has a minimum inside, and that minimum is searched for on the step's dense
 output (``core.control.dense``): first on a grid of ``GRID`` points (a pair's clearance is the
 least over its rows, so it has kinks and can have several local minima where the nearest point
-changes), then by Brent's method between the grid points either side of the lowest: parabolic
-steps where the parabola through the bracket and the best point is convex with its vertex well
-inside, golden-section steps otherwise, until the bracket is the events' time tolerance.
+changes), then by Brent's method (Brent 1973, as in Numerical Recipes' ``brent``) in the
+bracket of the grid points either side of the lowest: a parabolic step through the best three
+points when it falls inside the bracket and is less than half the step before last, a
+golden-section step otherwise, until the best point is within ``FLAT`` of the step (plus the
+events' time tolerance) of both ends of the bracket. A minimum is flat: within sqrt(machine
+epsilon) of the step of its place the clearance changes by less than its rounding, so no trial
+tells those places apart. A lowest grid point whose neighbours are within 16 ulps of it is on a
+plateau (a ring coaxial in a tube, whose rates at the ends differ in sign by rounding): it is
+the minimum, unsearched.
+
+An earlier search took every parabolic step it could and went on to the events' 1e-12 s
+bracket: about 50 trials a search (a kinked clearance had the parabola's vertex creep a
+thousandth of the bracket a trial, a flat one never ended), 0.12 of the dopri5 kick-off's
+kernel time. The half-the-step-before-last rule is Brent's guard against that creep.
 
 Every value taken is the clearance of a state of the interpolated trajectory, so the search
 lowers a minimum only to a value the trajectory reaches (within the dense output's tolerance).
@@ -19,6 +30,7 @@ numpy form (``between``) and the kernel's (``fused_between``) take the same tria
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -31,20 +43,31 @@ from core.fused.distance import N_PAIR
 from core.fused.vec import JIT
 
 GRID = 8            # interior points of the first look
-ITER = 60           # trials per pair and step at most (golden section alone: 1e-12 of the step)
+ITER = 60           # trials per pair and step at most (golden section alone would reach 1e-12 of the step)
 GOLD = 0.5 * (3.0 - 5.0 ** 0.5)
 RATE_STEP = 1e-6    # of dt: the forward difference of the clearance rate
+FLAT = float(np.sqrt(np.finfo(float).eps))   # of the step: the place of a minimum to this, no closer
+ULPS = 16.0 * float(np.finfo(float).eps)      # neighbours this close (relative) to the lowest: a plateau
 
 
-def _vertex(a, fa, x, fx, b, fb, tol):
-    """The vertex of the parabola through three points ``a < x < b`` and whether it is a minimum
-    inside ``(a, b)`` more than ``tol`` from the three points; arrays or floats."""
-    r = (x - a) * (fx - fb)
-    s = (x - b) * (fx - fa)
-    den = 2.0 * (r - s)
-    convex = (fb - fx) / (b - x) - (fx - fa) / (x - a) > 0.0
-    u = x - ((x - a) * r - (x - b) * s) / np.where(den != 0.0, den, 1.0)
-    return u, convex & (den != 0.0) & (u - a > tol) & (b - u > tol) & (np.abs(u - x) > tol)
+def _step(a, b, x, w, v, fx, fw, fv, d, e, tol1):
+    """Brent's next trial ``u`` and his ``d``, ``e`` (the last step and the one before it) for the
+    bracket ``(a, b)`` with the best point ``x``, the second best ``w`` and the one before ``v``;
+    arrays (``brent``'s rows)."""
+    xm = 0.5 * (a + b)
+    r = (x - w) * (fx - fv)
+    q = (x - v) * (fx - fw)
+    p = (x - v) * q - (x - w) * r
+    q = 2.0 * (q - r)
+    p = np.where(q > 0.0, -p, p)
+    q = np.abs(q)
+    golden = np.where(x >= xm, a - x, b - x)
+    parabolic = (np.abs(e) > tol1) & (np.abs(p) < np.abs(0.5 * q * e)) & (p > q * (a - x)) & (p < q * (b - x))
+    dp = p / np.where(parabolic, q, 1.0)
+    dp = np.where((x + dp - a < 2.0 * tol1) | (b - x - dp < 2.0 * tol1), np.copysign(tol1, xm - x), dp)
+    e = np.where(parabolic, d, golden)
+    d = np.where(parabolic, dp, GOLD * golden)
+    return np.where(np.abs(d) >= tol1, x + d, x + np.copysign(tol1, d)), d, e
 
 
 def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray, cl1: np.ndarray,
@@ -54,7 +77,8 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
     ``at(rows, theta)`` is the clearance ``(len(rows), P)`` of the steps ``rows`` at the fractions
     ``theta (len(rows),)`` of their steps; ``cl0``/``cl1 (R, P)`` are the clearances at the steps'
     ends, ``theta_end (R,)`` the fraction of the step kept (1 unless an event cut it), ``search
-    (R, P)`` the pairs to search, ``tol (R,)`` the bracket to reach, in fractions of the step.
+    (R, P)`` the pairs to search, ``tol (R,)`` the events' time tolerance in fractions of the step (the
+    bracket to reach is that plus ``FLAT`` of the step kept).
     Returns the minima ``(R, P)`` (inf where not searched) and their fractions.
     """
     R, P = cl0.shape
@@ -70,34 +94,51 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
         span = theta_end[rows] / (GRID + 1)
         x, fx = i * span, grid[np.arange(n), i]
         a, fa, b, fb = x - span, grid[np.arange(n), i - 1], x + span, grid[np.arange(n), i + 1]
-        eps = tol[rows]
+        left = fa <= fb         # the better neighbour is w, the other v: the first step may be parabolic
+        w, fw, v, fv = np.where(left, a, b), np.where(left, fa, fb), np.where(left, b, a), np.where(left, fb, fa)
+        d, e = span.copy(), span.copy()
+        tol1 = 0.5 * (tol[rows] + FLAT * theta_end[rows])
+        plateau = (np.abs(fa - fx) <= ULPS * np.abs(fx)) & (np.abs(fb - fx) <= ULPS * np.abs(fx))
+        best[rows, q], best_at[rows, q] = fx, x
         for _ in range(ITER):
-            go = b - a > eps
+            go = (np.abs(x - 0.5 * (a + b)) > 2.0 * tol1 - 0.5 * (b - a)) & ~plateau
             if not go.any():
                 break
-            rows, a, fa, b, fb, x, fx, eps = (v[go] for v in (rows, a, fa, b, fb, x, fx, eps))
-            u, parabolic = _vertex(a, fa, x, fx, b, fb, 0.5 * eps)
-            golden = np.where(x >= 0.5 * (a + b), x + GOLD * (a - x), x + GOLD * (b - x))
-            u = np.where(parabolic, u, golden)
+            rows, a, b, x, w, v, fx, fw, fv, d, e, tol1, plateau = (
+                z[go] for z in (rows, a, b, x, w, v, fx, fw, fv, d, e, tol1, plateau))
+            u, d, e = _step(a, b, x, w, v, fx, fw, fv, d, e, tol1)
             fu = at(rows, u)[:, q]
             down, right = fu <= fx, u >= x
-            a, fa = np.where(down & right, x, np.where(~down & ~right, u, a)), \
-                np.where(down & right, fx, np.where(~down & ~right, fu, fa))
-            b, fb = np.where(down & ~right, x, np.where(~down & right, u, b)), \
-                np.where(down & ~right, fx, np.where(~down & right, fu, fb))
+            a = np.where(down, np.where(right, x, a), np.where(right, a, u))
+            b = np.where(down, np.where(right, b, x), np.where(right, u, b))
+            second = ~down & ((fu <= fw) | (w == x))
+            third = ~down & ~second & ((fu <= fv) | (v == x) | (v == w))
+            v, fv = np.where(down | second, w, np.where(third, u, v)), np.where(down | second, fw, np.where(third, fu, fv))
+            w, fw = np.where(down, x, np.where(second, u, w)), np.where(down, fx, np.where(second, fu, fw))
             x, fx = np.where(down, u, x), np.where(down, fu, fx)
             best[rows, q], best_at[rows, q] = fx, x
     return best, best_at
 
 
 @njit(**JIT)
-def _fused_vertex(a, fa, x, fx, b, fb, tol):
-    r = (x - a) * (fx - fb)
-    s = (x - b) * (fx - fa)
-    den = 2.0 * (r - s)
-    convex = (fb - fx) / (b - x) - (fx - fa) / (x - a) > 0.0
-    u = x - ((x - a) * r - (x - b) * s) / (den if den != 0.0 else 1.0)
-    return u, convex and den != 0.0 and u - a > tol and b - u > tol and abs(u - x) > tol
+def _fused_step(a, b, x, w, v, fx, fw, fv, d, e, tol1):
+    """``_step`` of one sample."""
+    xm = 0.5 * (a + b)
+    r = (x - w) * (fx - fv)
+    q = (x - v) * (fx - fw)
+    p = (x - v) * q - (x - w) * r
+    q = 2.0 * (q - r)
+    if q > 0.0:
+        p = -p
+    q = abs(q)
+    golden = a - x if x >= xm else b - x
+    if abs(e) > tol1 and abs(p) < abs(0.5 * q * e) and p > q * (a - x) and p < q * (b - x):
+        e, d = d, p / q
+        if x + d - a < 2.0 * tol1 or b - x - d < 2.0 * tol1:
+            d = math.copysign(tol1, xm - x)
+    else:
+        e, d = golden, GOLD * golden
+    return (x + d if abs(d) >= tol1 else x + math.copysign(tol1, d)), d, e
 
 
 @njit(**JIT)
@@ -108,18 +149,19 @@ def _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl):
 
 
 @njit(**JIT)
-def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, w, yd, cl, g, cl0, cl1, rate0, rate1,
+def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, cl0, cl1, rate0, rate1,
                   cl_min, cl_time):
     """``between`` for one sample, folded into its running minima ``cl_min``/``cl_time (P,)``: the
     pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0; ``cl (P,)``, ``g (GRID + 2,)`` and ``yd (N, 13)``
-    are scratch, ``cl0``/``cl1`` the clearances at the ends."""
+    are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work buffer."""
+    tol1 = 0.5 * (tol + FLAT * theta_end)
     for q in range(st[N_PAIR]):
         if not (rate0[q] < 0.0 < rate1[q]):
             continue
         span = theta_end / (GRID + 1)
         g[0], g[GRID + 1] = cl0[q], cl1[q]
         for i in range(1, GRID + 1):
-            _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, w, yd, cl)
+            _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl)
             g[i] = cl[q]
         low = 0
         for i in range(1, GRID + 2):
@@ -128,24 +170,30 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, w, yd, cl, g, cl0
         low = min(max(low, 1), GRID)
         x, fx = low * span, g[low]
         a, fa, b, fb = x - span, g[low - 1], x + span, g[low + 1]
-        for _ in range(ITER):
-            if not b - a > tol:
+        w, fw, v, fv = (a, fa, b, fb) if fa <= fb else (b, fb, a, fa)
+        d = e = span
+        plateau = abs(fa - fx) <= ULPS * abs(fx) and abs(fb - fx) <= ULPS * abs(fx)
+        for _ in range(0 if plateau else ITER):
+            if not abs(x - 0.5 * (a + b)) > 2.0 * tol1 - 0.5 * (b - a):
                 break
-            u, parabolic = _fused_vertex(a, fa, x, fx, b, fb, 0.5 * tol)
-            if not parabolic:
-                u = x + GOLD * (a - x) if x >= 0.5 * (a + b) else x + GOLD * (b - x)
-            _fused_at(u, y0, h, k0, S, k1, p, st, w, yd, cl)
+            u, d, e = _fused_step(a, b, x, w, v, fx, fw, fv, d, e, tol1)
+            _fused_at(u, y0, h, k0, S, k1, p, st, work, yd, cl)
             fu = cl[q]
             if fu <= fx:
                 if u >= x:
-                    a, fa = x, fx
+                    a = x
                 else:
-                    b, fb = x, fx
-                x, fx = u, fu
-            elif u < x:
-                a, fa = u, fu
+                    b = x
+                v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
             else:
-                b, fb = u, fu
+                if u < x:
+                    a = u
+                else:
+                    b = u
+                if fu <= fw or w == x:
+                    v, fv, w, fw = w, fw, u, fu
+                elif fu <= fv or v == x or v == w:
+                    v, fv = u, fu
         if fx < cl_min[q] - MIN_TIME_TIE:
             cl_time[q] = t0 + x * h
         cl_min[q] = min(cl_min[q], fx)

@@ -256,6 +256,41 @@ def test_the_search_keeps_the_lowest_of_several_local_minima():
     assert where[0, 0] == pytest.approx(0.7, abs=1e-6)
 
 
+@pytest.mark.parametrize("fall", [0.02, 0.002])
+def test_the_search_finds_a_kinked_minimum(fall):
+    """A clearance falling slowly and rising steeply past a kink (the nearest of a ring's points
+    changes), its minimum 0.1 at 0.1397 of the step: Brent's method finds it to the flatness of a
+    minimum (FLAT of the step). A search that took every parabolic step it could crept a
+    thousandth of the bracket a trial and stopped 1.4e-4 and 5.5e-5 above it after 60 trials;
+    on dispersed kick-offs it left minima up to 3e-5 m above rk4's at dt 1e-5."""
+    f = lambda th: 0.1 + np.maximum(-fall * (th - 0.1397), 2.0 * (th - 0.1397))      # noqa: E731
+    trials = []
+
+    def at(rows, th):
+        trials.append(len(rows))
+        return f(th)[:, None]
+    one = np.ones(1)
+    best, where = closest.between(at, f(0 * one)[:, None], f(one)[:, None], one, np.ones((1, 1), bool), 1e-12 * one)
+    assert best[0, 0] == pytest.approx(0.1, abs=2.0 * closest.FLAT * 2.0)
+    assert where[0, 0] == pytest.approx(0.1397, abs=2.0 * closest.FLAT)
+    assert len(trials) < 50
+
+
+def test_a_plateau_is_its_own_minimum():
+    """A ring coaxial in a tube keeps its clearance to the last bits, and its rates at a step's
+    ends can differ in sign by rounding: the grid's lowest point is the minimum, with no search."""
+    trials = []
+
+    def at(rows, th):
+        trials.append(len(rows))
+        return np.full((len(rows), 1), 0.15) * (1.0 + 1e-16 * th[:, None])
+    one = np.ones(1)
+    best, where = closest.between(at, 0.15 * one[:, None], 0.15 * one[:, None], one, np.ones((1, 1), bool),
+                                  1e-12 * one)
+    assert best[0, 0] == pytest.approx(0.15, rel=1e-15) and 0.0 < where[0, 0] < 1.0
+    assert len(trials) == closest.GRID
+
+
 def test_dopri5_against_dop853_on_the_kickoff():
     from bench.engine import metrics, solve_ivp_run
     sc = load(examples.path("stage_skirt.yaml"))
