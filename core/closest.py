@@ -18,7 +18,7 @@ the minimum, unsearched.
 
 An earlier search took every parabolic step it could and went on to the events' 1e-12 s
 bracket: about 50 trials a search (a kinked clearance had the parabola's vertex creep a
-thousandth of the bracket a trial, a flat one never ended), 0.12 of the dopri5 kick-off's
+thousandth of the bracket a trial, a flat one never ended), 0.08 of the dopri5 kick-off's
 kernel time. The half-the-step-before-last rule is Brent's guard against that creep.
 
 Every value taken is the clearance of a state of the interpolated trajectory, so the search
