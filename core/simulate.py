@@ -290,10 +290,11 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
             accepted = _control(run, idx, t0, y0, y1, h, h0, ks, k1) if run.adaptive else np.ones(len(idx), bool)
         k_end = k1
         sign0, live = events.live(ev0, run.lay.kink)
-        crossed = (live & (sign0 * ev1 < 0.0)).any(axis=1) & accepted
+        crossing = live & (sign0 * ev1 < 0.0)
+        crossed = crossing.any(axis=1) & accepted
         if crossed.any():
             c = np.flatnonzero(crossed)
-            y1, k1, aux1, ev1, t1, dq = _locate(run, c, (t0, y0, k0, q0, ev0, h), sign0, live, mode, p,
+            y1, k1, aux1, ev1, t1, dq = _locate(run, c, (t0, y0, k0, q0, ev0, h), sign0, live, crossing, mode, p,
                                                 (y1, k1, aux1, ev1, t1, dq), (ks, qs))
         fired = live & (sign0 * ev1 < 0.0)
         bad = ~(np.isfinite(y1).all(axis=(1, 2)) & np.isfinite(k1).all(axis=(1, 2))) & accepted
@@ -369,13 +370,13 @@ def _next_times(run: _Run, idx, t, mode: Mode, p) -> np.ndarray:
     return events.next_scheduled(t, mode, p, run.tol, [run.next_hist[idx], np.full(len(t), run.model.t_end)])
 
 
-def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end, stages):
+def _locate(run: _Run, c, start, sign0, live, crossing, mode: Mode, p, end, stages):
     """Cut the steps of samples ``c`` at the first root of their live event columns.
 
     Illinois-modified regula falsi on ``phi(theta) = min_e sign0_e * ev_e(t0 + theta h)`` over the
-    live columns that have crossed at the step's end (a column that has just fired starts the
-    next step a hair above zero, and in the minimum over all live columns it bent the secant
-    towards the step's start: 12 trials instead of 8). The step ends just past the root (the
+    live columns that have crossed at the step's end (``crossing``, a row per step of the loop; a
+    column that has just fired starts the next step a hair above zero, and in the minimum over
+    all live columns it bent the secant towards the step's start: 12 trials instead of 8). The step ends just past the root (the
     ``hi`` end of the bracket), where the fired columns are the live columns that have turned
     negative (``core.events.live`` gives the convention). The
     trial states are shorter steps of the same method from the step's start with rk4. With dopri5
@@ -390,12 +391,10 @@ def _locate(run: _Run, c, start, sign0, live, mode: Mode, p, end, stages):
     t0, y0, k0, q0, ev0, h = (a[c] for a in start)
     y1, k1, aux1, ev1, t1, dq = end
     pc, mc = p.take(c), mode.take(c)
-    s0, lv = sign0[c], live[c]
+    s0, lv, crossing = sign0[c], live[c], crossing[c]
     if run.adaptive:
         ks, qs = ([x[c] for x in group] for group in stages)
         k_end, q_end = k1[c], aux1.power[c]
-
-    crossing = lv & (s0 * ev1[c] < 0.0)
 
     def phi(ev):
         return np.where(crossing, s0 * ev, np.inf).min(axis=1)

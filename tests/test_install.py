@@ -155,8 +155,8 @@ def remove(base: Path) -> None:
 @pytest.fixture(scope="session")
 def installed(tmp_path_factory):
     """One install for the run. The test processes of pytest-xdist share it: the first to need it
-    builds it under a lock while the others wait (the build and the kernel's first compile take
-    minutes), and the last to finish removes it."""
+    builds it under a lock while the others wait (the build takes about a minute; the kernel is
+    compiled by the first tests in the install's home), and the last to finish removes it."""
     worker = os.environ.get("PYTEST_XDIST_WORKER")
     shared = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
     where, users = shared / "install-path", shared / "install-users"

@@ -614,10 +614,9 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
                 s0 = 1.0
                 live[e] = ev[e] >= 0.0
             sign0[e] = s0
-            crossed |= live[e] and s0 * ev1[e] < 0.0
+            fired[e] = live[e] and s0 * ev1[e] < 0.0      # crossing at the step's end: locate's columns
+            crossed |= fired[e]
         if crossed:
-            for e in range(n):
-                fired[e] = live[e] and sign0[e] * ev1[e] < 0.0
             t1, ok_root, dq = locate(adaptive, t, y, k, a, ev, h, dq, p, st, w, m, S2, T, ev1, evt, a1, at, sign0,
                                      live, fired, (S, k_end, Q[0], Q[1]))
             ok &= ok_root

@@ -135,15 +135,20 @@ def test_universal_joint_keeps_its_cross_axes_perpendicular(engine):
     assert abs(np.arctan2(rel[0, 2], rel[0, 0])) > 1e-3       # about y
 
 
-def test_force_limit_release_is_located_in_the_step(engine):
-    """A thrust ramp F = 1e4 t through both CGs loads the weld with m_A F / M; it breaks at
-    1000 N, so t* = 1000 M / (m_A 1e4) = 0.14 s, found to 1e-10 s (not rounded to a 1 ms step)."""
-    weld = dict(WELD, release={"force_limit": 1000.0})
+def ramped_weld(force_limit: float) -> dict:
+    """Two bodies welded, breaking at ``force_limit``, under a thrust ramp of 1e4 N/s through both CGs."""
+    weld = dict(WELD, release={"force_limit": force_limit})
     th = {"name": "t", "type": "thruster", "body": "b", "point": [1.2, 0, 0], "direction": [1, 0, 0],
           "thrust": {"time": [0.0, 1.0], "force": [0.0, 1.0e4]}}
     doc = two_bodies([weld], [th], t_end=0.3)
     doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
-    res, _, _ = run(doc, history=(), engine=engine)
+    return doc
+
+
+def test_force_limit_release_is_located_in_the_step(engine):
+    """A thrust ramp F = 1e4 t through both CGs loads the weld with m_A F / M; it breaks at
+    1000 N, so t* = 1000 M / (m_A 1e4) = 0.14 s, found to 1e-10 s (not rounded to a 1 ms step)."""
+    res, _, _ = run(ramped_weld(1000.0), history=(), engine=engine)
     assert res.joint_release_time[0, 0] == pytest.approx(0.14, abs=1e-10)
     assert res.joint_force_max[0, 0] == pytest.approx(1000.0, rel=1e-8)
 
@@ -155,11 +160,6 @@ def test_a_linear_event_column_is_bracketed_in_two_trials(monkeypatch, force_lim
     tolerance (``core.events.trial``) the second closes the bracket to 1e-12 s, where regula
     falsi kept a thousandth of the bracket from its ends and took four or five."""
     from core import events
-    weld = dict(WELD, release={"force_limit": force_limit})
-    th = {"name": "t", "type": "thruster", "body": "b", "point": [1.2, 0, 0], "direction": [1, 0, 0],
-          "thrust": {"time": [0.0, 1.0], "force": [0.0, 1.0e4]}}
-    doc = two_bodies([weld], [th], t_end=0.3)
-    doc["bodies"][1]["cg"] = [1.2, 0.0, 0.0]
     real, trials = events.trial, []
 
     def counting(*args):
@@ -167,7 +167,7 @@ def test_a_linear_event_column_is_bracketed_in_two_trials(monkeypatch, force_lim
         return real(*args)
 
     monkeypatch.setattr(events, "trial", counting)
-    res, _, params = run(doc, history=(), engine="numpy")
+    res, _, params = run(ramped_weld(force_limit), history=(), engine="numpy")
     m = params["body_mass"][0]
     assert res.joint_release_time[0, 0] == pytest.approx(force_limit * m.sum() / (m[0] * 1.0e4), abs=1e-12)
     assert len(trials) == 2
