@@ -26,7 +26,8 @@ services:
 
   worker:
     image: jettison:latest
-    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--no-dashboard"]
+    # the preload loads the kernel as the worker starts, before any campaign asks (workers.preload)
+    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--no-dashboard", "--preload", "workers.preload"]
     environment: *dask-quiet
     depends_on:
       scheduler:

@@ -9,11 +9,41 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+
+class _NoPandas:
+    """A finder that has ``import pandas`` fail (first on ``sys.meta_path``, for one call)."""
+
+    @staticmethod
+    def find_spec(name: str, path: Any = None, target: Any = None) -> None:
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("pandas is kept out of this process (campaign.parquet.without_pandas)")
+
+
+def without_pandas() -> bool:
+    """Have pyarrow take pandas as absent in this process; True if it now does.
+
+    pyarrow imports pandas on its first conversion of anything, to ask whether the input is a
+    pandas object, and once only: 0.34 s of a worker's start, and a worker converts only numpy
+    arrays and lists. So its first conversion runs with ``import pandas`` failing. The process
+    then cannot call ``to_pandas``: only workers call this (``workers.preload``), and nothing on a
+    worker reads a table with pandas (the report runs in the driver). Where pandas is already
+    imported this does nothing.
+    """
+    if "pandas" in sys.modules:
+        return False
+    sys.meta_path.insert(0, _NoPandas)    # type: ignore[arg-type]
+    try:
+        pa.array([0.0])
+    finally:
+        sys.meta_path.remove(_NoPandas)    # type: ignore[arg-type]
+    return "pandas" not in sys.modules
 
 
 def table(columns: dict[str, Any], units: dict[str, str], meta: dict[str, str] | None = None,

@@ -151,10 +151,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from campaign import driver
-    from campaign.folder import tables_of
-    from jettison.progress import Bar
-    from workers.cluster import Executor, connect
+    from workers.cluster import Executor, early
 
     sc = with_sampling(load(args.scenario), args.samples, args.seed)
     if args.ci_width is not None and sc.sampling.method == "subset":
@@ -164,7 +161,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out or f"out/{sc.name}")
     from service.settings import Settings
     settings = Settings()
-    with connect(args.scheduler, args.workers, settings.dask_tls) as client:
+    with early(args.scheduler, args.workers, settings.dask_tls) as client:
+        # imported, and the campaign planned, while the workers start
+        from campaign import driver
+        from campaign.folder import tables_of
+        from jettison.progress import Bar
         head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size, chunk_memory=settings.chunk_memory,
                           ci_width=args.ci_width, on_progress=Bar())
     print(headline_text(sc, head))

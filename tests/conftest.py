@@ -53,7 +53,8 @@ def cluster():
     try:
         for i in range(2):     # no nanny: killing the process kills the worker, nothing restarts it
             procs.append(subprocess.Popen([BIN / "dask", "worker", addr, "--nthreads", "1", "--no-nanny",
-                                           "--no-dashboard", "--name", f"w{i}"], stderr=subprocess.DEVNULL))
+                                           "--no-dashboard", "--name", f"w{i}", "--preload", "workers.preload"],
+                                          stderr=subprocess.DEVNULL))
         from distributed import Client
         with Client(addr, timeout="60s") as c:
             c.wait_for_workers(2, timeout=60)

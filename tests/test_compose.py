@@ -4,6 +4,7 @@ The same topology (scheduler, two workers, the API on the scheduler) runs as pla
 tests/api/test_processes.py.
 """
 
+import importlib
 from pathlib import Path
 
 import yaml
@@ -26,6 +27,8 @@ def test_services_commands_ports_and_volumes():
     published = {name for name, svc in c["services"].items() if svc.get("ports")}
     assert published == {"api"}                       # the scheduler stays on the compose network
     assert w["command"][:3] == ["dask", "worker", "tcp://scheduler:8786"] and w["deploy"]["replicas"] >= 2
+    preload = w["command"][w["command"].index("--preload") + 1]     # a module of the image with dask's hook
+    assert callable(importlib.import_module(preload).dask_setup)
     assert a["command"][:2] == ["jettison", "serve"] and "8000:8000" in a["ports"]
     assert a["environment"]["JETTISON_SCHEDULER"] == "tcp://scheduler:8786"
     assert "${JETTISON_API_TOKEN" in a["environment"]["JETTISON_API_TOKEN"]     # from the environment

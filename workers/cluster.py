@@ -7,7 +7,6 @@ worker loss has the same key and yields the same rows, never a duplicate.
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
 import threading
@@ -20,8 +19,9 @@ import dask.config
 from distributed import Client, Event, LocalCluster, WorkerPlugin, as_completed, get_client
 from distributed.security import Security
 
-from campaign.chunk import Chunk, Plan, run_chunk, stopping, warm_up
+from campaign.chunk import Chunk, Plan, run_chunk, stopping
 from campaign.compute import Cancelled, tail_pieces
+from workers import preload
 
 SCHEDULER_ENV = "JETTISON_SCHEDULER"
 
@@ -57,54 +57,56 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
         return
     n = n_workers or os.cpu_count() or 1
     with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                              dashboard_address="127.0.0.1:0",
+                                              dashboard_address="127.0.0.1:0", preload=[preload.__name__],
                                               silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         client.register_plugin(Warm())
         yield client
 
 
+@contextmanager
+def early(scheduler: str | None = None, n_workers: int | None = None,
+          tls: tuple[str | Path, str | Path, str | Path] | None = None) -> Iterator[Callable[[], Client]]:
+    """:func:`connect` begun in a thread, so that the caller's own start (its imports, its plan)
+    runs while the workers start; yields a function that waits for the client and returns it.
+    The cluster closes when the block ends, in that thread."""
+    got, done = threading.Event(), threading.Event()
+    box: dict[str, Any] = {}
+
+    def hold() -> None:
+        try:
+            with connect(scheduler, n_workers, tls) as client:
+                box["client"] = client
+                got.set()
+                done.wait()
+        except BaseException as error:     # noqa: BLE001 - handed to the caller's thread
+            box["error"] = error
+            got.set()
+
+    thread = threading.Thread(target=hold, name="jettison-cluster", daemon=True)
+    thread.start()
+
+    def client() -> Client:
+        got.wait()
+        if "error" in box:
+            raise box["error"]
+        return box["client"]
+
+    try:
+        yield client
+    finally:
+        done.set()
+        thread.join()
+
+
 class Warm(WorkerPlugin):
-    """Loads the kernel on every worker as it joins (those that replace lost ones too), in a
-    thread beside its first tasks: a task that comes first waits for the same import and cache
-    locks instead of paying for them again, and the worker is not held up. It also has the
-    worker's allocator keep what a chunk frees for the next (:func:`keep_freed_memory`)."""
+    """Prepares every worker as it joins (those that replace lost ones too): glibc keeps what a
+    chunk frees for the next, and the kernel loads in a thread beside its first tasks
+    (``workers.preload.prepare``; on the local cluster the preload has begun it already)."""
 
     name = "jettison-warm-up"
 
     def setup(self, worker: Any) -> None:
-        keep_freed_memory()
-        threading.Thread(target=_quietly_warm, name="jettison-warm-up", daemon=True).start()
-
-
-# glibc's mallopt parameters, and the values set on workers
-M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
-KEEP_FREE, HEAP_UP_TO = 256 << 20, 32 << 20
-
-
-def keep_freed_memory() -> bool:
-    """Have glibc serve arrays of up to 32 MB from the heap and keep up to 256 MB of freed memory,
-    so that every chunk reuses the pages of the last one; False where there is no glibc.
-
-    A dask nanny starts its worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which also turns off
-    glibc's own raising of the mmap threshold: every array over 128 kB was then mapped, and
-    unmapped when freed, so each chunk took the page faults of its parameter block, work buffers
-    and tables again (520 for a 16 MB array freed and allocated again, none with this). Outside
-    the kernel a chunk then ran 2 to 3 times slower on a worker than in a plain process; with
-    this, workers used 6 % less CPU for the same campaign. A worker's memory stays bounded by its
-    largest chunk (``scenario.limits.chunk_rows``).
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        return bool(libc.mallopt(M_MMAP_THRESHOLD, HEAP_UP_TO)) and bool(libc.mallopt(M_TRIM_THRESHOLD, KEEP_FREE))
-    except (OSError, AttributeError):
-        return False
-
-
-def _quietly_warm() -> None:
-    try:
-        warm_up()
-    except Exception:                      # noqa: BLE001 - a failed warm-up costs only its time:
-        logging.getLogger(__name__).exception("kernel warm-up failed")   # the first chunk loads it
+        preload.prepare()
 
 
 class Executor:
@@ -116,13 +118,20 @@ class Executor:
     interrupt a task; a task can only return early).
     """
 
-    def __init__(self, client: Client, retries: int = 3):
-        self.client = client
+    def __init__(self, client: Client | Callable[[], Client], retries: int = 3):
+        self._client = client
         self.retries = retries
         self._futures: list = []
         self._shipped: dict[str, Any] = {}    # design key -> the plan's future, kept for the campaign
         self._events: set[str] = set()       # the stop events of the campaigns this executor ran
         self._stopped = False
+
+    @property
+    def client(self) -> Client:
+        """The client; given a function (:func:`early`), the one it returns, asked for at the first use."""
+        if callable(self._client) and not isinstance(self._client, Client):
+            self._client = self._client()
+        return self._client
 
     def chunks(self, plan: Plan, ranges: Sequence[tuple[int, int]]) -> Iterator[Chunk]:
         """Yield the chunks of ``ranges`` as they finish (in no particular order); the last ones

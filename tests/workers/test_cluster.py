@@ -6,11 +6,12 @@ import subprocess
 import time
 
 import pyarrow.parquet as pq
+import pytest
 import yaml
 
 from campaign.chunk import Plan, run_chunk
 from scenario.validation import validate
-from tests.helpers import BIN, kickoff_campaign
+from tests.helpers import BIN, kickoff_campaign, scheduler
 
 
 def jettison(*args, env=None):
@@ -64,6 +65,71 @@ def test_workers_load_the_kernel_as_they_join():
             loaded = all(client.run(_kernel_loaded).values())
             time.sleep(0.2)
         assert loaded
+
+
+def _worker_state() -> tuple[bool, bool]:
+    import sys
+    return _kernel_loaded(), "pandas" in sys.modules
+
+
+def test_a_worker_started_with_the_preload_prepares_itself_unasked():
+    """The compose workers' ``--preload workers.preload``: a worker that no Jettison client has met
+    (a plain dask client, no ``Warm`` plugin) loads the kernel, and keeps pandas out of pyarrow,
+    which would import it on its first conversion (``campaign.parquet.without_pandas``)."""
+    from pathlib import Path
+
+    from distributed import Client
+    addr, sched = scheduler()
+    root = Path(__file__).resolve().parents[2]      # for the probe, a function of this module
+    worker = subprocess.Popen([BIN / "dask", "worker", addr, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                               "--preload", "workers.preload"], stderr=subprocess.DEVNULL,
+                              env={**os.environ, "PYTHONPATH": str(root)})
+    try:
+        with Client(addr, timeout="60s") as c:
+            c.wait_for_workers(1, timeout=60)
+            deadline = time.monotonic() + 120
+            state = (False, False)
+            while not state[0] and time.monotonic() < deadline:
+                (state,) = c.run(_worker_state).values()
+                time.sleep(0.2)
+            assert state == (True, False)        # loaded; the warm-up chunk's tables made without pandas
+    finally:
+        for p in (worker, sched):
+            p.kill()
+            p.wait()
+
+
+def test_without_pandas_leaves_pyarrow_working_and_pandas_importable():
+    """In a fresh interpreter: pyarrow converts numpy arrays and lists with pandas never imported,
+    and ``import pandas`` still works afterwards (the failing finder was removed)."""
+    import sys
+    from pathlib import Path
+    code = ("import sys, numpy as np, pyarrow as pa\n"
+            "from campaign.parquet import without_pandas\n"
+            "assert without_pandas()\n"
+            "t = pa.table({'x': np.arange(3.0), 's': ['ok', None, 'failed']})\n"
+            "assert t.column('s').to_pylist() == ['ok', None, 'failed'] and 'pandas' not in sys.modules\n"
+            "import pandas\n"
+            "assert not without_pandas()\n"       # pandas imported now: nothing to do
+            "print('ok')")
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(root)})
+    assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_early_hands_over_the_client_and_its_errors():
+    """``early`` connects in a thread while the caller goes on: the client it hands over runs
+    tasks, is the same at every call, and is closed with its cluster when the block ends; a
+    failure to connect is raised in the caller's thread."""
+    from workers.cluster import early
+    with early(n_workers=1) as client:
+        c = client()
+        assert c.submit(lambda x: x + 1, 1).result(timeout=60) == 2
+        assert client() is c
+    assert c.status == "closed"
+    with pytest.raises(ValueError, match="notaprotocol"), early("notaprotocol://x:1") as client:
+        client()
 
 
 def test_local_workers_run_with_dask_housekeeping_quieted(client):
