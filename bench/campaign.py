@@ -15,7 +15,7 @@ with dt 0.05 s, the largest step while anything acts). In one run it measures
 2. the whole campaign (sampling, screening, compilation, simulation, chunk files, final tables,
    statistics, histories) on ``workers`` local single-threaded worker processes, for ``small``
    and ``samples`` samples, samples per second from the first task to the last table, the cluster
-   started just before (its workers still importing and loading the kernel, ``workers.cluster.Warm``);
+   started just before (its workers still importing and loading the kernel, ``workers.preload``);
    and the marginal rate, ``(samples - small) / (T(samples) - T(small))``, without the fixed costs;
 
 and prints the campaign's rate per worker as a fraction of the core's rate with every core busy

@@ -5,6 +5,7 @@ from the kernel's own table of listening sockets; an external cluster with mutua
 client that holds a certificate signed by its CA and refuses one without, or with another CA's.
 """
 
+import gc
 import shutil
 import socket
 import subprocess
@@ -97,15 +98,21 @@ def test_external_cluster_with_mutual_tls_refuses_clients_without_the_certificat
         with connect(address, tls=(ca, cert, key)) as client:
             client.wait_for_workers(1, timeout=60)
             assert client.submit(pow, 2, 10).result(timeout=60) == 1024
+        # A client that failed to start is closed by its __del__, and once the garbage collector ran
+        # it inside the next client's start, which holds the lock that close waits for (dask
+        # 2026.11: LoopRunner's class-wide lock): the suite hung. Each is collected at once here.
         with pytest.raises(TypeError, match="TLS expects"):      # no TLS settings at all: dask won't try
             Client(address, timeout="5s")
+        gc.collect()
         assert refused_without_certificate(port, ca)           # TLS, the right CA, no client certificate
         with pytest.raises((OSError, TimeoutError)):            # plain TCP to the TLS port
             Client(f"tcp://127.0.0.1:{port}", timeout="5s")
+        gc.collect()
         intruder = Security(tls_ca_file=str(other[0]), tls_client_cert=str(other[1]), tls_client_key=str(other[2]),
                             require_encryption=True)
         with pytest.raises((OSError, TimeoutError)):            # a certificate of another CA
             Client(address, timeout="5s", security=intruder)
+        gc.collect()
     finally:
         for p in reversed(procs):
             p.kill()
