@@ -11,6 +11,7 @@ import logging
 import os
 import threading
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -67,32 +68,24 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
 def early(scheduler: str | None = None, n_workers: int | None = None,
           tls: tuple[str | Path, str | Path, str | Path] | None = None) -> Iterator[Callable[[], Client]]:
     """:func:`connect` begun in a thread, so that the caller's own start (its imports, its plan)
-    runs while the workers start; yields a function that waits for the client and returns it.
-    The cluster closes when the block ends, in that thread."""
-    got, done = threading.Event(), threading.Event()
-    box: dict[str, Any] = {}
+    runs while the workers start; yields a function that waits for the client and returns it (or
+    raises what connecting raised). The cluster closes when the block ends, in that thread."""
+    ready: Future[Client] = Future()
+    done = threading.Event()
 
     def hold() -> None:
         try:
             with connect(scheduler, n_workers, tls) as client:
-                box["client"] = client
-                got.set()
+                ready.set_result(client)
                 done.wait()
         except BaseException as error:     # noqa: BLE001 - handed to the caller's thread
-            box["error"] = error
-            got.set()
+            if not ready.done():
+                ready.set_exception(error)
 
     thread = threading.Thread(target=hold, name="jettison-cluster", daemon=True)
     thread.start()
-
-    def client() -> Client:
-        got.wait()
-        if "error" in box:
-            raise box["error"]
-        return box["client"]
-
     try:
-        yield client
+        yield ready.result
     finally:
         done.set()
         thread.join()
