@@ -113,6 +113,12 @@ def outside_kernel_ms(sc, chunk_size: int, chunks: int = 6) -> float:
         shutil.rmtree(out, ignore_errors=True)
 
 
+def settings(integrator: str, rtol: float) -> dict:
+    """The benches' ``simulation`` settings: rk4 at the scenario's 1 ms, or dopri5 at ``rtol`` (atol
+    1e-3 of it) with dt 0.05 s, the largest step while anything acts."""
+    return {} if integrator == "rk4" else {"integrator": "dopri5", "rtol": rtol, "atol": 1e-3 * rtol, "dt": 0.05}
+
+
 def scenario(simulation: dict):
     """examples/stage_skirt.yaml with ``simulation`` settings over its own."""
     from scenario.validation import validate
@@ -201,8 +207,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.only_rare:
         return subset_vs_crude(args.rare_runs)
-    simulation = {} if args.integrator == "rk4" else {"integrator": "dopri5", "rtol": args.rtol,
-                                                      "atol": 1e-3 * args.rtol, "dt": 0.05}
+    simulation = settings(args.integrator, args.rtol)
     base = scenario(simulation)
     print(f"stage_skirt, {args.integrator} {simulation}")
     core_rate(base, 64)                               # warm-up: imports, caches

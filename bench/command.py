@@ -29,7 +29,7 @@ import yaml
 
 # as in bench/campaign.py: the checkout's root first on sys.path, not this folder
 sys.path[0] = str(Path(__file__).resolve().parents[1])
-from bench.campaign import core_rate_all_cores, scenario  # noqa: E402
+from bench.campaign import core_rate_all_cores, scenario, settings  # noqa: E402
 
 
 def run_once(path: Path, samples: int, chunk_size: int, out: Path) -> float:
@@ -48,8 +48,7 @@ def main() -> None:
     ap.add_argument("--integrator", choices=("rk4", "dopri5"), default="dopri5")
     ap.add_argument("--rtol", type=float, default=1e-8)
     args = ap.parse_args()
-    simulation = ({"integrator": "dopri5", "rtol": args.rtol, "atol": args.rtol * 1e-3, "dt": 0.05}
-                  if args.integrator == "dopri5" else {})
+    simulation = settings(args.integrator, args.rtol)
     workers = os.cpu_count() or 1
     folder = Path(tempfile.mkdtemp())
     try:
