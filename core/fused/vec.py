@@ -14,8 +14,11 @@ from core.fused.cache import njit
 
 # No reference counting inside the kernel (``_nrt=False``): its functions only read and write
 # buffers that ``stepper.run`` allocates and holds, and the atomic counter updates on every array
-# passed were measured at more than half of the kernel's time.
-JIT: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy", _nrt=False)
+# passed were measured at more than half of the kernel's time. Fused multiply-adds (LLVM's
+# ``contract``, the only fast-math flag: NaN and infinity tests and the order of sums stay IEEE's)
+# made the rk4 kernel 7-8 % faster and change results by rounding only (a few 1e-13 relative on
+# dispersed kick-offs); reassociation and reciprocals added nothing more.
+JIT: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy", _nrt=False, fastmath={"contract"})
 ALLOCATING: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy")
 SMALL = dict(JIT, inline="always")
 

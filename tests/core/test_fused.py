@@ -52,14 +52,19 @@ def both(model, params, history=(), handed_back=()):
 
 
 def assert_same(fast, ref):
-    """Same statuses, messages and step counts, and every field to 1e-9."""
+    """Same statuses, messages and step counts, and every field to 1e-9 (the per-axis loads to
+    1e-9 of the batch's largest load: an axis loaded only by rounding, zero but for it, carries
+    the rounding of the loads it is a difference of, 1.5e-9 N of 2,500 N with fused multiply-adds)."""
     assert fast.status.tolist() == ref.status.tolist()
     assert fast.error == ref.error
     assert fast.warnings == ref.warnings
     np.testing.assert_array_equal(fast.steps, ref.steps)
+    loads = np.concatenate([np.abs(getattr(ref, n)).ravel() for n in ("joint_load_max", "joint_load_min")])
+    load_scale = max(1.0, float(np.nanmax(loads, initial=0.0)))
     for name in FIELDS:
         a, b = getattr(fast, name), getattr(ref, name)
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True, err_msg=name)
+        atol = 1e-9 * (load_scale if name.startswith("joint_load_") else 1.0)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=atol, equal_nan=True, err_msg=name)
 
 
 # example: (samples, t_end override, release override). payload_kickoff's weld holds for 10 s of
