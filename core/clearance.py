@@ -96,11 +96,17 @@ def point_tube(p: np.ndarray, a: np.ndarray, b: np.ndarray, radius: np.ndarray,
 
 
 def evaluate(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:
-    """Clearance of every pair, ``(B, P)`` m; ``+inf`` columns for a model with no pairs."""
+    """Clearance of every pair, ``(B, P)`` m: the least of its rows (``rows``)."""
+    if cm.n_pair == 0:
+        return np.zeros((kin.r_W.shape[0], 0))
+    return np.minimum.reduceat(rows(kin, cm, params), cm.starts, axis=1)
+
+
+def rows(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:
+    """Distance of every primitive row, ``(B, C)`` m, pair by pair: pair q's rows are the columns
+    from ``cm.starts[q]`` to the next start."""
     B = kin.r_W.shape[0]
     n_cols = sum(len(v) for v in cm.rows.values())
-    if cm.n_pair == 0:
-        return np.zeros((B, 0))
     buf = np.empty((B, n_cols))
     cg = params["body_cg"]
     for kind, bodies in cm.bodies.items():
@@ -126,4 +132,4 @@ def evaluate(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:
                     d = point_tube(p, a, b, params[pre + "r"], params[pre + "side"])
             d = d - params[pre + "pr"]
         buf[:, cm.cols[kind]] = d
-    return np.minimum.reduceat(buf, cm.starts, axis=1)
+    return buf

@@ -12,20 +12,33 @@ points when it falls inside the bracket and is less than half the step before la
 golden-section step otherwise, until the best point is within ``FLAT`` of the step (plus the
 events' time tolerance) of both ends of the bracket. A minimum is flat: within sqrt(machine
 epsilon) of the step of its place the clearance changes by less than its rounding, so no trial
-tells those places apart. A lowest grid point whose neighbours are within 16 ulps of it is on a
-plateau (a ring coaxial in a tube, whose rates at the ends differ in sign by rounding): it is
-the minimum, unsearched.
+tells those places apart.
+
+Brent's method finds a local minimum, and the pair's least can dip twice in one bracket: on a
+dispersed stage_skirt, one ring point's smooth dip to 0.13381 m, then another point's fall to
+0.13355 m where it passes the skirt's end, 0.085 s apart in a 1 s step; the search on the least
+stopped in the first. So after the search on the least, the rows nearest at the bracket's
+middle, left and right points (usually one row, two where the nearest changes) are each searched
+on their own from the same bracket, and the lowest of all the minima is kept. The rows alone are
+not enough: a ring rolling along a tube changes its nearest point again and again inside one
+bracket, and the least follows those points where no one row's search does (on 2,000 dispersed
+stage_skirt samples the rows alone left 7 minima 8e-6 to 4e-4 m above rk4's at dt 1e-5). A
+search whose neighbours are within 16 ulps of its middle value is on a plateau (a ring coaxial in
+a tube, whose rates at the ends differ in sign by rounding): that value is its minimum, unsearched.
 
 An earlier search took every parabolic step it could and went on to the events' 1e-12 s
 bracket: about 50 trials a search (a kinked clearance had the parabola's vertex creep a
 thousandth of the bracket a trial, a flat one never ended), 0.08 of the dopri5 kick-off's
 kernel time. The half-the-step-before-last rule is Brent's guard against that creep.
 
-Every value taken is the clearance of a state of the interpolated trajectory, so the search
-lowers a minimum only to a value the trajectory reaches (within the dense output's tolerance).
-What it can miss: a dip inside a step whose rate does not change sign at the ends (falling,
-rising, falling again), and of two dips less than a grid interval apart, the deeper one. The
-numpy form (``between``) and the kernel's (``fused_between``) take the same trials.
+Every value taken is the distance of a row at a state of the interpolated trajectory, so the
+search lowers a minimum only to a value the trajectory reaches (within the dense output's
+tolerance). What it can miss: a dip inside a step whose rate does not change sign at the ends
+(rising, falling, rising again: one of the 2,000 samples above, whose 1 s step began rising and
+dipped 1.4e-4 m below its ends, is that), a deeper dip outside the bracket, between grid points
+both higher than the lowest, and a second dip in the bracket of a row nearest at none of its
+three points. The numpy form (``between``) and the kernel's (``fused_between``) take the same
+trials.
 """
 
 from __future__ import annotations
@@ -39,7 +52,7 @@ from core.clearance import MIN_TIME_TIE
 from core.control import fused_dense
 from core.fused import distance, kin
 from core.fused.cache import njit
-from core.fused.distance import N_PAIR
+from core.fused.distance import N_CL_ROW, N_PAIR, S_CL_PAIR
 from core.fused.vec import JIT
 
 GRID = 8            # interior points of the first look
@@ -70,53 +83,94 @@ def _step(a, b, x, w, v, fx, fw, fv, d, e, tol1):
     return np.where(np.abs(d) >= tol1, x + d, x + np.copysign(tol1, d)), d, e
 
 
+def _search(f: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray, x: np.ndarray,
+            span: np.ndarray, fa: np.ndarray, fx: np.ndarray, fb: np.ndarray,
+            tol1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Brent's minima of ``f(rows, theta) (len(rows),)`` in the brackets ``x -/+ span (n,)`` whose
+    values at ``x - span, x, x + span`` are ``fa, fx, fb``: ``(x, f(x))``, both ``(n,)``."""
+    a, b = x - span, x + span
+    left = fa <= fb         # the better neighbour is w, the other v: the first step may be parabolic
+    w, fw, v, fv = np.where(left, a, b), np.where(left, fa, fb), np.where(left, b, a), np.where(left, fb, fa)
+    d, e = span.copy(), span.copy()
+    plateau = (np.abs(fa - fx) <= ULPS * np.abs(fx)) & (np.abs(fb - fx) <= ULPS * np.abs(fx))
+    out_x, out_f, live = x.copy(), fx.copy(), np.arange(len(rows))
+    for _ in range(ITER):
+        go = (np.abs(x - 0.5 * (a + b)) > 2.0 * tol1 - 0.5 * (b - a)) & ~plateau
+        if not go.any():
+            break
+        rows, live, a, b, x, w, v, fx, fw, fv, d, e, tol1, plateau = (
+            z[go] for z in (rows, live, a, b, x, w, v, fx, fw, fv, d, e, tol1, plateau))
+        u, d, e = _step(a, b, x, w, v, fx, fw, fv, d, e, tol1)
+        fu = f(rows, u)
+        down, right = fu <= fx, u >= x
+        a = np.where(down, np.where(right, x, a), np.where(right, a, u))
+        b = np.where(down, np.where(right, b, x), np.where(right, u, b))
+        second = ~down & ((fu <= fw) | (w == x))
+        third = ~down & ~second & ((fu <= fv) | (v == x) | (v == w))
+        v, fv = np.where(down | second, w, np.where(third, u, v)), np.where(down | second, fw, np.where(third, fu, fv))
+        w, fw = np.where(down, x, np.where(second, u, w)), np.where(down, fx, np.where(second, fu, fw))
+        x, fx = np.where(down, u, x), np.where(down, fu, fx)
+        out_x[live], out_f[live] = x, fx
+    return out_x, out_f
+
+
+def _column(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray,
+            cols: np.ndarray) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``f(idx, theta)``: the distance of row ``cols[idx]`` of the steps ``rows[idx]``."""
+    return lambda idx, theta: at(rows[idx], theta)[np.arange(len(idx)), cols[idx]]
+
+
+def _least(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray,
+           cols: slice) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``f(idx, theta)``: the least of the columns ``cols`` (a pair's clearance) of the steps ``rows[idx]``."""
+    return lambda idx, theta: at(rows[idx], theta)[:, cols].min(axis=1)
+
+
 def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray, cl1: np.ndarray,
-            theta_end: np.ndarray, search: np.ndarray, tol: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            theta_end: np.ndarray, search: np.ndarray, tol: np.ndarray,
+            starts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The lowest clearance found inside the steps, and where.
 
-    ``at(rows, theta)`` is the clearance ``(len(rows), P)`` of the steps ``rows`` at the fractions
-    ``theta (len(rows),)`` of their steps; ``cl0``/``cl1 (R, P)`` are the clearances at the steps'
-    ends, ``theta_end (R,)`` the fraction of the step kept (1 unless an event cut it), ``search
-    (R, P)`` the pairs to search, ``tol (R,)`` the events' time tolerance in fractions of the step (the
-    bracket to reach is that plus ``FLAT`` of the step kept).
+    ``at(rows, theta)`` is the distance ``(len(rows), C)`` of every row (column) of the steps
+    ``rows`` at the fractions ``theta (len(rows),)`` of their steps, pair ``q``'s rows being the
+    columns ``starts[q]`` up to the next start (``starts (P,)``, default one column per pair);
+    ``cl0``/``cl1 (R, P)`` are the clearances at the steps' ends, ``theta_end (R,)`` the fraction of
+    the step kept (1 unless an event cut it), ``search (R, P)`` the pairs to search, ``tol (R,)``
+    the events' time tolerance in fractions of the step (the bracket to reach is that plus
+    ``FLAT`` of the step kept).
     Returns the minima ``(R, P)`` (inf where not searched) and their fractions.
     """
     R, P = cl0.shape
+    starts = np.arange(P) if starts is None else np.asarray(starts)
+    ends = np.append(starts[1:], -1)
     best, best_at = np.full((R, P), np.inf), np.zeros((R, P))
     for q in range(P):
         rows = np.flatnonzero(search[:, q])
-        n = len(rows)
+        n, cols = len(rows), slice(starts[q], ends[q] if q + 1 < P else None)
         grid = np.empty((n, GRID + 2))
         grid[:, 0], grid[:, -1] = cl0[rows, q], cl1[rows, q]
+        width = 1
         for i in range(1, GRID + 1):
-            grid[:, i] = at(rows, theta_end[rows] * (i / (GRID + 1)))[:, q]
+            values = at(rows, theta_end[rows] * (i / (GRID + 1)))[:, cols]
+            grid[:, i], width = values.min(axis=1), values.shape[1]
         i = np.clip(np.argmin(grid, axis=1), 1, GRID)
         span = theta_end[rows] / (GRID + 1)
-        x, fx = i * span, grid[np.arange(n), i]
-        a, fa, b, fb = x - span, grid[np.arange(n), i - 1], x + span, grid[np.arange(n), i + 1]
-        left = fa <= fb         # the better neighbour is w, the other v: the first step may be parabolic
-        w, fw, v, fv = np.where(left, a, b), np.where(left, fa, fb), np.where(left, b, a), np.where(left, fb, fa)
-        d, e = span.copy(), span.copy()
         tol1 = 0.5 * (tol[rows] + FLAT * theta_end[rows])
-        plateau = (np.abs(fa - fx) <= ULPS * np.abs(fx)) & (np.abs(fb - fx) <= ULPS * np.abs(fx))
-        best[rows, q], best_at[rows, q] = fx, x
-        for _ in range(ITER):
-            go = (np.abs(x - 0.5 * (a + b)) > 2.0 * tol1 - 0.5 * (b - a)) & ~plateau
-            if not go.any():
-                break
-            rows, a, b, x, w, v, fx, fw, fv, d, e, tol1, plateau = (
-                z[go] for z in (rows, a, b, x, w, v, fx, fw, fv, d, e, tol1, plateau))
-            u, d, e = _step(a, b, x, w, v, fx, fw, fv, d, e, tol1)
-            fu = at(rows, u)[:, q]
-            down, right = fu <= fx, u >= x
-            a = np.where(down, np.where(right, x, a), np.where(right, a, u))
-            b = np.where(down, np.where(right, b, x), np.where(right, u, b))
-            second = ~down & ((fu <= fw) | (w == x))
-            third = ~down & ~second & ((fu <= fv) | (v == x) | (v == w))
-            v, fv = np.where(down | second, w, np.where(third, u, v)), np.where(down | second, fw, np.where(third, fu, fv))
-            w, fw = np.where(down, x, np.where(second, u, w)), np.where(down, fx, np.where(second, fu, fw))
-            x, fx = np.where(down, u, x), np.where(down, fu, fx)
-            best[rows, q], best_at[rows, q] = fx, x
+        here = np.arange(n)
+        best_at[rows, q], best[rows, q] = _search(_least(at, rows, cols), here, i * span, span, grid[here, i - 1],
+                                                  grid[here, i], grid[here, i + 1], tol1)
+        if width == 1:          # the pair's one row: searched already
+            continue
+        # then each row nearest at the bracket's middle, left or right point on its own
+        at3 = [at(rows, theta_end[rows] * ((i + j) / (GRID + 1)))[:, cols] for j in (0, -1, 1)]
+        near = np.stack([np.argmin(v, axis=1) for v in at3], axis=1)      # (n, 3) column in the pair
+        for k in range(3):      # the middle point's nearest row first, then the left's, the right's
+            sel = np.flatnonzero(np.all(near[:, :k] != near[:, k:k + 1], axis=1))
+            c, r = near[sel, k], rows[sel]
+            x, fx = _search(_column(at, r, starts[q] + c), np.arange(len(sel)), (i * span)[sel], span[sel],
+                            at3[1][sel, c], at3[0][sel, c], at3[2][sel, c], tol1[sel])
+            lower = fx < best[r, q]
+            best[r[lower], q], best_at[r[lower], q] = fx[lower], x[lower]
     return best, best_at
 
 
@@ -149,12 +203,67 @@ def _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl):
 
 
 @njit(**JIT)
+def _fused_rows(theta, y0, h, k0, S, k1, p, st, w, yd, q, out):
+    fused_dense(y0, h, k0, S, k1, theta, yd)
+    kin.kinematics(yd, st, w)
+    distance.rows(yd, p, st, w, q, out)
+
+
+@njit(**JIT)
+def _fused_row(theta, y0, h, k0, S, k1, p, st, w, yd, r):
+    fused_dense(y0, h, k0, S, k1, theta, yd)
+    kin.kinematics(yd, st, w)
+    return distance.row(yd, p, st, w, r)
+
+
+@njit(**JIT)
+def _fused_value(theta, y0, h, k0, S, k1, p, st, w, yd, cl, q, r):
+    """Row r's distance at theta, or for r < 0 pair q's clearance (the least of its rows)."""
+    if r < 0:
+        _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl)
+        return cl[q]
+    return _fused_row(theta, y0, h, k0, S, k1, p, st, w, yd, r)
+
+
+@njit(**JIT)
+def _fused_search(x, span, fa, fx, fb, tol1, q, r, y0, h, k0, S, k1, p, st, work, yd, cl):
+    """``_search`` of one sample, on row r (r < 0: on pair q's clearance)."""
+    a, b = x - span, x + span
+    w, fw, v, fv = (a, fa, b, fb) if fa <= fb else (b, fb, a, fa)
+    d = e = span
+    plateau = abs(fa - fx) <= ULPS * abs(fx) and abs(fb - fx) <= ULPS * abs(fx)
+    for _ in range(0 if plateau else ITER):
+        if not abs(x - 0.5 * (a + b)) > 2.0 * tol1 - 0.5 * (b - a):
+            break
+        u, d, e = _fused_step(a, b, x, w, v, fx, fw, fv, d, e, tol1)
+        fu = _fused_value(u, y0, h, k0, S, k1, p, st, work, yd, cl, q, r)
+        if fu <= fx:
+            if u >= x:
+                a = x
+            else:
+                b = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v == x or v == w:
+                v, fv = u, fu
+    return x, fx
+
+
+@njit(**JIT)
 def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, cl0, cl1, rate0, rate1,
                   cl_min, cl_time):
     """``between`` for one sample, folded into its running minima ``cl_min``/``cl_time (P,)``: the
-    pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0; ``cl (P,)``, ``g (GRID + 2,)`` and ``yd (N, 13)``
-    are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work buffer."""
+    pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0; ``cl (P,)``, ``g (GRID + 2 + 3 R,)``
+    and ``yd (N, 13)`` are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work
+    buffer."""
     tol1 = 0.5 * (tol + FLAT * theta_end)
+    R = st[N_CL_ROW]
     for q in range(st[N_PAIR]):
         if not (rate0[q] < 0.0 < rate1[q]):
             continue
@@ -168,32 +277,32 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
             if g[i] < g[low]:
                 low = i
         low = min(max(low, 1), GRID)
-        x, fx = low * span, g[low]
-        a, fa, b, fb = x - span, g[low - 1], x + span, g[low + 1]
-        w, fw, v, fv = (a, fa, b, fb) if fa <= fb else (b, fb, a, fa)
-        d = e = span
-        plateau = abs(fa - fx) <= ULPS * abs(fx) and abs(fb - fx) <= ULPS * abs(fx)
-        for _ in range(0 if plateau else ITER):
-            if not abs(x - 0.5 * (a + b)) > 2.0 * tol1 - 0.5 * (b - a):
-                break
-            u, d, e = _fused_step(a, b, x, w, v, fx, fw, fv, d, e, tol1)
-            _fused_at(u, y0, h, k0, S, k1, p, st, work, yd, cl)
-            fu = cl[q]
-            if fu <= fx:
-                if u >= x:
-                    a = x
-                else:
-                    b = x
-                v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        best_x, best = _fused_search(low * span, span, g[low - 1], g[low], g[low + 1], tol1, q, -1, y0, h, k0, S,
+                                     k1, p, st, work, yd, cl)
+        width = 0
+        for i in range(R):
+            width += st[st[S_CL_PAIR] + i] == q
+        vals = g[GRID + 2:]         # (3, R): the rows at the bracket's middle, left and right points
+        for j in range(3 if width > 1 else 0):
+            off = 0 if j == 0 else (-1 if j == 1 else 1)
+            _fused_rows(theta_end * ((low + off) / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, q,
+                        vals[j * R:(j + 1) * R])
+        c0, c1 = -1, -1
+        for j in range(3 if width > 1 else 0):
+            r = -1
+            for i in range(R):
+                if st[st[S_CL_PAIR] + i] == q and (r < 0 or vals[j * R + i] < vals[j * R + r]):
+                    r = i
+            if r == c0 or r == c1:
+                continue
+            if j == 0:
+                c0 = r
             else:
-                if u < x:
-                    a = u
-                else:
-                    b = u
-                if fu <= fw or w == x:
-                    v, fv, w, fw = w, fw, u, fu
-                elif fu <= fv or v == x or v == w:
-                    v, fv = u, fu
-        if fx < cl_min[q] - MIN_TIME_TIE:
-            cl_time[q] = t0 + x * h
-        cl_min[q] = min(cl_min[q], fx)
+                c1 = r
+            x, fx = _fused_search(low * span, span, vals[R + r], vals[r], vals[2 * R + r], tol1, q, r, y0, h, k0,
+                                  S, k1, p, st, work, yd, cl)
+            if fx < best:
+                best, best_x = fx, x
+        if best < cl_min[q] - MIN_TIME_TIE:
+            cl_time[q] = t0 + best_x * h
+        cl_min[q] = min(cl_min[q], best)

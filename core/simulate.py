@@ -581,10 +581,10 @@ def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_s
 
     def at(rows, theta):
         y = control.dense(y0[rows], h[rows], [k[rows] for k in ks], k1[rows], theta)
-        return clearance.evaluate(kinematics(y), run.model.clearance, p.take(rows))
+        return clearance.rows(kinematics(y), run.model.clearance, p.take(rows))
 
     tol = (events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)) / h
-    best, where = closest.between(at, cl_start, run.cl_now[gi], theta_end, search, tol)
+    best, where = closest.between(at, cl_start, run.cl_now[gi], theta_end, search, tol, run.model.clearance.starts)
     better = best < run.cl_min[gi] - clearance.MIN_TIME_TIE
     run.cl_time[gi] = np.where(better, (t0 + where.T * h).T, run.cl_time[gi])
     run.cl_min[gi] = np.minimum(run.cl_min[gi], best)

@@ -152,6 +152,22 @@ def _apply(R, v):
             R[6] * v[0] + R[7] * v[1] + R[8] * v[2])
 
 
+@njit(**SMALL)
+def _row(p, st, i, R, t):
+    """Distance of row i, with ``(R, t)`` its bodies' ``relative`` transform."""
+    kind = st[st[S_CL_KIND] + i]
+    q = st[P_CL_POINTS] + 12 * i
+    r1, r2 = p[st[P_CL_RADII] + 2 * i], p[st[P_CL_RADII] + 2 * i + 1]
+    pt = add(_apply(R, at(p, q)), t)
+    if kind == 3:
+        return segment_segment(pt, add(_apply(R, at(p, q + 3)), t), at(p, q + 6), at(p, q + 9)) - r1 - r2
+    if kind == 0:
+        return norm(sub(pt, at(p, q + 3))) - r1 - r2
+    if kind == 1:
+        return point_segment(pt, at(p, q + 3), at(p, q + 6)) - r1 - r2
+    return point_tube(pt, at(p, q + 3), at(p, q + 6), at(p, q + 9), r1, p[st[P_CL_SIDE] + i]) - r2
+
+
 @njit(**JIT)
 def evaluate(y, p, st, w, out):
     """Clearance of every pair into ``out (P,)``; needs the rotation matrices of ``w``.
@@ -166,21 +182,27 @@ def evaluate(y, p, st, w, out):
     prev1, prev2 = -1, -1
     R, t = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
     for i in range(st[N_CL_ROW]):
-        kind, n1, n2 = st[st[S_CL_KIND] + i], st[st[S_CL_B1] + i], st[st[S_CL_B2] + i]
+        n1, n2 = st[st[S_CL_B1] + i], st[st[S_CL_B2] + i]
         if n1 != prev1 or n2 != prev2:
             R, t = relative(y, p, st, w, n1, n2)
             prev1, prev2 = n1, n2
-        q = st[P_CL_POINTS] + 12 * i
-        r1, r2 = p[st[P_CL_RADII] + 2 * i], p[st[P_CL_RADII] + 2 * i + 1]
-        pt = add(_apply(R, at(p, q)), t)
-        if kind == 3:
-            d = segment_segment(pt, add(_apply(R, at(p, q + 3)), t), at(p, q + 6), at(p, q + 9)) - r1 - r2
-        elif kind == 0:
-            d = norm(sub(pt, at(p, q + 3))) - r1 - r2
-        elif kind == 1:
-            d = point_segment(pt, at(p, q + 3), at(p, q + 6)) - r1 - r2
-        else:
-            d = point_tube(pt, at(p, q + 3), at(p, q + 6), at(p, q + 9), r1, p[st[P_CL_SIDE] + i]) - r2
+        d = _row(p, st, i, R, t)
         pair = st[st[S_CL_PAIR] + i]
         if d < out[pair]:
             out[pair] = d
+
+
+@njit(**JIT)
+def rows(y, p, st, w, pair, out):
+    """Distance of every row of ``pair`` into ``out (R,)`` at its row index (the others untouched)."""
+    for i in range(st[N_CL_ROW]):
+        if st[st[S_CL_PAIR] + i] == pair:
+            R, t = relative(y, p, st, w, st[st[S_CL_B1] + i], st[st[S_CL_B2] + i])
+            out[i] = _row(p, st, i, R, t)
+
+
+@njit(**JIT)
+def row(y, p, st, w, i):
+    """Distance of row i."""
+    R, t = relative(y, p, st, w, st[st[S_CL_B1] + i], st[st[S_CL_B2] + i])
+    return _row(p, st, i, R, t)

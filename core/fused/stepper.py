@@ -59,7 +59,7 @@ from core.fused.constraints import (
     N_JOINT,
     P_J_RELEASE,
 )
-from core.fused.distance import N_PAIR
+from core.fused.distance import N_CL_ROW, N_PAIR
 from core.fused.kin import M_OUT, N_BODY
 from core.fused.layout import (
     C_ADAPTIVE,
@@ -543,7 +543,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
     their event columns; ``Y (22, N, 13)``: y, k, the stage buffers of ``step`` (6) and ``locate``
     (4 + 6), the dense state, the step's end derivative and its start (y, k); ``C (4, P)``: the
     clearances at the step's start, trial clearances and the clearance rates at the step's ends;
-    ``g (GRID + 2,)`` scratch of ``core.closest``; ``Q (2, 7, 2)`` the step's and the trials' stage
+    ``g (GRID + 2 + 3 R,)`` scratch of ``core.closest``; ``Q (2, 7, 2)`` the step's and the trials' stage
     rates of the quadratures.
     """
     a, a1, at = A[0], A[1], A[2]
@@ -668,7 +668,7 @@ def run(idx, P, st, w, out, hist):
     Y = np.zeros((22, N, 13))
     fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
-    C, g, Q = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2), np.zeros((2, 7, 2))
+    C, g, Q = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2 + 3 * st[N_CL_ROW]), np.zeros((2, 7, 2))
     for i in range(idx.shape[0]):
         b = idx[i]
         out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist)

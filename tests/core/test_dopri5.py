@@ -276,6 +276,51 @@ def test_the_search_finds_a_kinked_minimum(fall):
     assert len(trials) < 50
 
 
+def two_rows(th: np.ndarray) -> np.ndarray:
+    """Two rows of one pair ``(n, 2)``: a shallow smooth dip to 0.2 at 0.118 of the step, by the
+    grid's lowest point (1/9), and a slow fall to a kink 0.3 mm deeper at 0.203 (a ring's point
+    leaving a tube's end), in the same bracket of the grid."""
+    return np.stack([0.2 + (th - 0.118) ** 2, 0.1997 + np.maximum(0.03 * (0.203 - th), 5.0 * (th - 0.203))], axis=1)
+
+
+def test_each_nearest_row_is_searched_on_its_own():
+    """Brent's method is local: on the pair's clearance (the least of its rows) it stops in the first
+    dip. Each row nearest at the bracket's points is searched on its own, and the second row's kink
+    is found, to the flatness of a minimum in time and 5 times that in value (its steeper slope)."""
+    one = np.ones(1)
+    least = lambda th: two_rows(th).min(axis=1)                                           # noqa: E731
+    cl0, cl1 = least(0 * one)[:, None], least(one)[:, None]
+    best, where = closest.between(lambda rows, th: two_rows(th), cl0, cl1, one, np.ones((1, 1), bool),
+                                  1e-12 * one, np.array([0]))
+    assert where[0, 0] == pytest.approx(0.203, abs=2.0 * closest.FLAT)
+    assert best[0, 0] == pytest.approx(0.1997, abs=10.0 * closest.FLAT)
+    # the premise: the least searched as one function from the same bracket stops at 0.2
+    span = one / (closest.GRID + 1)
+    _, fx = closest._search(lambda idx, u: least(u), np.arange(1), span, span, least(0 * span), least(span),
+                            least(2 * span), 0.5 * (1e-12 + closest.FLAT) * one)
+    assert fx[0] == pytest.approx(0.2, abs=1e-9)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_ring_leaving_the_tube_inside_a_long_step(engine):
+    """A dispersed stage_skirt sample (index 1289 of its design) whose last dopri5 step is 1 s of
+    free flight: inside it one ring point's clearance dips to 0.13381 m, then another's falls to
+    0.13355 m where the point passes the skirt's end. The reference is rk4 at dt 1e-5 reading its
+    step ends (off by at most the clearance rate, 0.2 m/s, times dt: 2e-6 m); the search on the
+    pair's least reported 0.13381 m, 2.7e-4 m high."""
+    sc = load(examples.path("stage_skirt.yaml"))
+    doc = sc.model_dump(mode="json", exclude_none=True)
+    doc["sampling"]["samples"] = 1290
+    drawn = Design.of(validate(doc)).inputs(np.array([1289]))
+    fine = dict(doc, simulation={**doc["simulation"], "dt": 1e-5})
+    ref = simulate(*compile_scenario(validate(fine), drawn, 1), engine="numba")
+    doc["simulation"].update(integrator="dopri5", rtol=1e-8, atol=1e-11, dt=0.05)
+    res = simulate(*compile_scenario(validate(doc), drawn, 1), engine=engine)
+    assert res.steps[0] < 40
+    assert res.clearance_min[0, 0] == pytest.approx(ref.clearance_min[0, 0], abs=2e-6)
+    assert res.clearance_min_time[0, 0] == pytest.approx(ref.clearance_min_time[0, 0], abs=2e-5)
+
+
 def test_a_plateau_is_its_own_minimum():
     """A ring coaxial in a tube keeps its clearance to the last bits, and its rates at a step's
     ends can differ in sign by rounding: the grid's lowest point is the minimum, with no search."""
