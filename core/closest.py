@@ -1,10 +1,14 @@
 """The clearance minimum between step ends (SPEC 14), on an error-controlled step's dense output.
 
 A dopri5 step may be long (a free flight of tenths of a second), and two bodies can pass closest
-inside it. After every accepted step each pair's clearance rate is taken at the new state (a
-forward difference along the state's derivative); a pair whose clearance fell at the step's start
-and rises at its end has a minimum inside, and that minimum is searched for on the step's dense
-output (``core.control.dense``): first on a grid of ``GRID`` points (a pair's clearance is the
+inside it. After every accepted step each pair's clearance rate, and each of its rows' rates, are
+taken at the new state (a forward difference along the state's derivative). A pair whose
+clearance fell at the step's start and rises at its end has a minimum inside. So may a pair
+rising at the start whose next row falls (a ring rolling in a tube, the next point taking over):
+a pair with a row falling at the start and rising at the end, whose distance carried on at its
+start rate over the step would pass below both of the pair's ends (``reaching``), is searched
+too, when a point of the grid below is lower than both ends. The minimum is searched for on the
+step's dense output (``core.control.dense``): first on a grid of ``GRID`` points (a pair's clearance is the
 least over its rows, so it has kinks and can have several local minima where the nearest point
 changes), then by Brent's method (Brent 1973, as in Numerical Recipes' ``brent``) in the
 bracket of the grid points either side of the lowest: a parabolic step through the best three
@@ -33,12 +37,13 @@ kernel time. The half-the-step-before-last rule is Brent's guard against that cr
 
 Every value taken is the distance of a row at a state of the interpolated trajectory, so the
 search lowers a minimum only to a value the trajectory reaches (within the dense output's
-tolerance). What it can miss: a dip inside a step whose rate does not change sign at the ends
-(rising, falling, rising again: one of the 2,000 samples above, whose 1 s step began rising and
-dipped 1.4e-4 m below its ends, is that), a deeper dip outside the bracket, between grid points
-both higher than the lowest, and a second dip in the bracket of a row nearest at none of its
-three points. The numpy form (``between``) and the kernel's (``fused_between``) take the same
-trials.
+tolerance). What it can miss: a dip of a row whose own rates do not change sign at the step's
+ends (falling, rising, falling again), or that falls too slowly at the start to be flagged and
+faster later, or that the grid steps over; a deeper dip outside the bracket, between grid points
+both higher than the lowest; and a second dip in the bracket of a row nearest at none of its
+three points. The row rule caught the one sample of the 2,000 above left over by the rest (its
+1 s step began rising and dipped 1.4e-4 m below its ends), at 4-5 % of the dopri5 kernel's
+time. The numpy form (``between``) and the kernel's (``fused_between``) take the same trials.
 """
 
 from __future__ import annotations
@@ -120,6 +125,18 @@ def _column(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray
     return lambda idx, theta: at(rows[idx], theta)[np.arange(len(idx)), cols[idx]]
 
 
+def reaching(d0: np.ndarray, r0: np.ndarray, r1: np.ndarray, length: np.ndarray, low: np.ndarray,
+             starts: np.ndarray) -> np.ndarray:
+    """``(R, P)``: the pairs with a row falling at the step's start and rising at its end whose
+    distance, carried on at its start rate over the step's ``length (R,)``, would pass below
+    ``low (R, P)`` (the lower of the pair's clearances at the ends). ``d0``/``r0``/``r1 (R, C)``
+    are the rows' distances and rates at the start and their rates at the end (``between``'s
+    columns); the pair's own rates need not change sign for such a row to dip below both ends."""
+    pair = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, d0.shape[1])))
+    row = (r0 < 0.0) & (r1 > 0.0) & (d0 + r0 * length[:, None] < low[:, pair])
+    return np.logical_or.reduceat(row, starts, axis=1)
+
+
 def _least(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray,
            cols: slice) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """``f(idx, theta)``: the least of the columns ``cols`` (a pair's clearance) of the steps ``rows[idx]``."""
@@ -128,7 +145,7 @@ def _least(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray,
 
 def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray, cl1: np.ndarray,
             theta_end: np.ndarray, search: np.ndarray, tol: np.ndarray,
-            starts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+            starts: np.ndarray | None = None, grid_only: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The lowest clearance found inside the steps, and where.
 
     ``at(rows, theta)`` is the distance ``(len(rows), C)`` of every row (column) of the steps
@@ -137,7 +154,8 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
     ``cl0``/``cl1 (R, P)`` are the clearances at the steps' ends, ``theta_end (R,)`` the fraction of
     the step kept (1 unless an event cut it), ``search (R, P)`` the pairs to search, ``tol (R,)``
     the events' time tolerance in fractions of the step (the bracket to reach is that plus
-    ``FLAT`` of the step kept).
+    ``FLAT`` of the step kept). The pairs of ``grid_only (R, P)`` (flagged by ``reaching``, not by
+    their own rates) are searched only when a grid point is below both ends.
     Returns the minima ``(R, P)`` (inf where not searched) and their fractions.
     """
     R, P = cl0.shape
@@ -153,6 +171,10 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
         for i in range(1, GRID + 1):
             values = at(rows, theta_end[rows] * (i / (GRID + 1)))[:, cols]
             grid[:, i], width = values.min(axis=1), values.shape[1]
+        if grid_only is not None:
+            keep = ~grid_only[rows, q] | (grid[:, 1:-1].min(axis=1) < np.minimum(grid[:, 0], grid[:, -1]))
+            rows, grid = rows[keep], grid[keep]
+            n = len(rows)
         i = np.clip(np.argmin(grid, axis=1), 1, GRID)
         span = theta_end[rows] / (GRID + 1)
         tol1 = 0.5 * (tol[rows] + FLAT * theta_end[rows])
@@ -199,7 +221,7 @@ def _fused_step(a, b, x, w, v, fx, fw, fv, d, e, tol1):
 def _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl):
     fused_dense(y0, h, k0, S, k1, theta, yd)
     kin.kinematics(yd, st, w)
-    distance.evaluate(yd, p, st, w, cl)
+    distance.evaluate(yd, p, st, w, cl, cl[:0])
 
 
 @njit(**JIT)
@@ -256,22 +278,38 @@ def _fused_search(x, span, fa, fx, fb, tol1, q, r, y0, h, k0, S, k1, p, st, work
 
 
 @njit(**JIT)
+def _fused_reaching(st, q, d0, r0, r1, length, low):
+    """``reaching`` for pair q of one sample."""
+    for i in range(st[N_CL_ROW]):
+        if st[st[S_CL_PAIR] + i] == q and r0[i] < 0.0 and r1[i] > 0.0 and d0[i] + r0[i] * length < low:
+            return True
+    return False
+
+
+@njit(**JIT)
 def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, cl0, cl1, rate0, rate1,
-                  cl_min, cl_time):
+                  row0, row_rate0, row_rate1, cl_min, cl_time):
     """``between`` for one sample, folded into its running minima ``cl_min``/``cl_time (P,)``: the
-    pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0; ``cl (P,)``, ``g (GRID + 2 + 3 R,)``
-    and ``yd (N, 13)`` are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work
-    buffer."""
+    pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0, and those ``reaching`` flags (from
+    the rows' distances ``row0`` and rates ``row_rate0`` at the start, ``row_rate1`` at the end, all
+    ``(R,)``) when a grid point is below both ends; ``cl (P,)``, ``g (GRID + 2 + 3 R,)`` and
+    ``yd (N, 13)`` are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work buffer."""
     tol1 = 0.5 * (tol + FLAT * theta_end)
     R = st[N_CL_ROW]
     for q in range(st[N_PAIR]):
-        if not (rate0[q] < 0.0 < rate1[q]):
+        own = rate0[q] < 0.0 < rate1[q]
+        ends = min(cl0[q], cl1[q])
+        if not (own or _fused_reaching(st, q, row0, row_rate0, row_rate1, theta_end * h, ends)):
             continue
         span = theta_end / (GRID + 1)
         g[0], g[GRID + 1] = cl0[q], cl1[q]
+        inside = math.inf
         for i in range(1, GRID + 1):
             _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl)
             g[i] = cl[q]
+            inside = min(inside, g[i])
+        if not (own or inside < ends):
+            continue
         low = 0
         for i in range(1, GRID + 2):
             if g[i] < g[low]:

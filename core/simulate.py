@@ -128,6 +128,9 @@ class _Run:
         self.cl_time = np.zeros((B, P))
         self.cl_now = np.zeros((B, P))          # at the current state: a step's start for core.closest
         self.cl_rate = np.zeros((B, P))         # dopri5: the clearance rates there
+        C = sum(len(v) for v in model.clearance.rows.values())
+        self.row_now = np.zeros((B, C))         # dopri5: each row's distance and rate there
+        self.row_rate = np.zeros((B, C))
         self.f_max = np.zeros((B, L + U))
         self.m_max = np.zeros((B, L + U))
         self.load_max = np.full((B, L + U, 6), -np.inf)     # signed extremes per axis (SPEC 13)
@@ -257,7 +260,7 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
     q = aux.power.copy()
     _metrics(run, all_idx, aux)
     if run.adaptive and model.clearance.n_pair:
-        run.cl_rate = _clearance_rate(run, all_idx, k)
+        run.cl_rate, run.row_now, run.row_rate = _clearance_rate(run, all_idx, k)
     _record(run, all_idx, aux)
     active = np.ones(B, bool)
     while active.any():
@@ -558,12 +561,16 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
         run.cl_now[gi] = cl
 
 
-def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray) -> np.ndarray:
+def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(len(gi), P)`` clearance rates of the current states of samples ``gi`` (derivatives ``k``),
-    forward-differenced over ``closest.RATE_STEP`` dt (``cl_now`` holds the clearances)."""
+    forward-differenced over ``closest.RATE_STEP`` dt (``cl_now`` holds the clearances), and
+    ``(len(gi), C)`` each row's distance and rate."""
     eps = closest.RATE_STEP * run.model.dt
-    cl = clearance.evaluate(kinematics(run.y[gi] + eps * k), run.model.clearance, run.params_of(gi))
-    return (cl - run.cl_now[gi]) / eps
+    cm, p = run.model.clearance, run.params_of(gi)
+    rows = clearance.rows(kinematics(run.y[gi]), cm, p)
+    moved = clearance.rows(kinematics(run.y[gi] + eps * k), cm, p)
+    cl = np.minimum.reduceat(moved, cm.starts, axis=1)
+    return (cl - run.cl_now[gi]) / eps, rows, (moved - rows) / eps
 
 
 def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_start: np.ndarray,
@@ -573,18 +580,21 @@ def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_s
     ``k_now`` the derivatives at the steps' (possibly cut) ends."""
     t0, y0, h, ks, k1 = step
     p = run.params_of(gi)
-    rate = _clearance_rate(run, gi, k_now)
+    cm = run.model.clearance
+    rate, rows_now, row_rate = _clearance_rate(run, gi, k_now)
     search = (run.cl_rate[gi] < 0.0) & (rate > 0.0)
-    run.cl_rate[gi] = rate
-    if not search.any():
+    reach = closest.reaching(run.row_now[gi], run.row_rate[gi], row_rate, theta_end * h,
+                             np.minimum(cl_start, run.cl_now[gi]), cm.starts) & ~search
+    run.cl_rate[gi], run.row_now[gi], run.row_rate[gi] = rate, rows_now, row_rate
+    if not (search | reach).any():
         return
 
     def at(rows, theta):
         y = control.dense(y0[rows], h[rows], [k[rows] for k in ks], k1[rows], theta)
-        return clearance.rows(kinematics(y), run.model.clearance, p.take(rows))
+        return clearance.rows(kinematics(y), cm, p.take(rows))
 
     tol = (events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)) / h
-    best, where = closest.between(at, cl_start, run.cl_now[gi], theta_end, search, tol, run.model.clearance.starts)
+    best, where = closest.between(at, cl_start, run.cl_now[gi], theta_end, search | reach, tol, cm.starts, reach)
     better = best < run.cl_min[gi] - clearance.MIN_TIME_TIE
     run.cl_time[gi] = np.where(better, (t0 + where.T * h).T, run.cl_time[gi])
     run.cl_min[gi] = np.minimum(run.cl_min[gi], best)

@@ -169,8 +169,9 @@ def _row(p, st, i, R, t):
 
 
 @njit(**JIT)
-def evaluate(y, p, st, w, out):
-    """Clearance of every pair into ``out (P,)``; needs the rotation matrices of ``w``.
+def evaluate(y, p, st, w, out, rows):
+    """Clearance of every pair into ``out (P,)``, and each row's distance into ``rows (R,)`` unless
+    it is empty; needs the rotation matrices of ``w``.
 
     Distances are frame-invariant, so each row is evaluated in the second body's stack
     coordinates, where that body's points are the constants of the scenario: one transform per
@@ -187,6 +188,8 @@ def evaluate(y, p, st, w, out):
             R, t = relative(y, p, st, w, n1, n2)
             prev1, prev2 = n1, n2
         d = _row(p, st, i, R, t)
+        if rows.shape[0]:
+            rows[i] = d
         pair = st[st[S_CL_PAIR] + i]
         if d < out[pair]:
             out[pair] = d

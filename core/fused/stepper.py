@@ -355,8 +355,9 @@ def settle(t, y, k, p, st, w, m, a, ev, fired, release_times):
 
 
 @njit(**JIT)
-def metrics(t, y, p, st, w, a, cl, tally):
-    """Fold an accepted state into the running maxima and clearance minima ``tally`` (see ``one``)."""
+def metrics(t, y, p, st, w, a, cl, rows, tally):
+    """Fold an accepted state into the running maxima and clearance minima ``tally`` (see ``one``);
+    the clearances into ``cl (P,)``, each row's distance into ``rows (R,)`` unless it is empty."""
     f_max, m_max, drift, drift_rot, cl_min, cl_time, load_max, load_min = tally
     for j in range(st[N_JOINT]):
         f_max[j] = max(f_max[j], a[st[A_JF] + j])
@@ -377,7 +378,7 @@ def metrics(t, y, p, st, w, a, cl, tally):
             load_min[L + u, i] = min(load_min[L + u, i], a[st[A_BL] + 6 * u + i])
     if st[N_PAIR]:
         kin.kinematics(y, st, w)
-        distance.evaluate(y, p, st, w, cl)
+        distance.evaluate(y, p, st, w, cl, rows)
         for q in range(st[N_PAIR]):
             if cl[q] < cl_min[q] - MIN_TIME_TIE:
                 cl_time[q] = t
@@ -410,7 +411,7 @@ def record(b, t, y, p, st, w, m, a, cl, hist):
             hist.load[r, L + u, i] = a[st[A_BL] + 6 * u + i]
     if st[N_PAIR]:
         kin.kinematics(y, st, w)
-        distance.evaluate(y, p, st, w, cl)
+        distance.evaluate(y, p, st, w, cl, cl[:0])
         for q in range(st[N_PAIR]):
             hist.clearance[r, q] = cl[q]
 
@@ -524,25 +525,29 @@ def initial_mode(p, st, m):
 
 
 @njit(**JIT)
-def clearance_rate(y, k, p, st, w, cl, yd, clt, rate):
+def clearance_rate(y, k, p, st, w, cl, yd, clt, rate, rows, row_rate, moved):
     """``core.simulate._clearance_rate``: ``rate (P,)`` of the state ``y`` (derivative ``k``, clearances
-    ``cl``)."""
+    ``cl``, rows' distances ``rows (R,)``, both from ``metrics``), and each row's rate ``row_rate (R,)``
+    (``moved (R,)`` scratch)."""
     eps = RATE_STEP * const(p, st, C_DT)
     _axpy(yd, y, eps, k)
     kin.kinematics(yd, st, w)
-    distance.evaluate(yd, p, st, w, clt)
+    distance.evaluate(yd, p, st, w, clt, moved)
     for q in range(st[N_PAIR]):
         rate[q] = (clt[q] - cl[q]) / eps
+    for i in range(st[N_CL_ROW]):
+        row_rate[i] = (moved[i] - rows[i]) / eps
 
 
 @njit(**JIT)
-def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
+def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, CR, g, Q, hist):
     """Integrate sample b (parameter row ``p``) from ``out.y[b]`` to t_end; DONE or DEFER.
 
     ``A (3, n_a)``: aux of the current state, the step's end and the trials; ``E (3, n_ev)``:
     their event columns; ``Y (22, N, 13)``: y, k, the stage buffers of ``step`` (6) and ``locate``
     (4 + 6), the dense state, the step's end derivative and its start (y, k); ``C (4, P)``: the
     clearances at the step's start, trial clearances and the clearance rates at the step's ends;
+    ``CR (5, R)``: the rows' distances and rates at the step's start, then at its end, and scratch;
     ``g (GRID + 2 + 3 R,)`` scratch of ``core.closest``; ``Q (2, 7, 2)`` the step's and the trials' stage
     rates of the quadratures.
     """
@@ -551,6 +556,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
     y, k, S, T, S2 = Y[0], Y[1], Y[2:8], Y[8:12], Y[12:18]
     yd, k_end, y_start, k_start = Y[18], Y[19], Y[20], Y[21]
     cl_start, clt, rate0, rate1 = C[0], C[1], C[2], C[3]
+    row0, row_rate0, row1, row_rate1, moved = CR[0], CR[1], CR[2], CR[3], CR[4]
     y1, k1 = T[0], T[1]
     rel, work = out.release[b], out.work[b]
     tally = (out.f_max[b], out.m_max[b], out.drift[b], out.drift_rot[b], out.cl_min[b], out.cl_time[b],
@@ -567,9 +573,9 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
     scheduled_actions(t, p, st, m, rel)
     ok = end_eval(t, y, k, p, st, w, m, a, ev)
     ok &= settle(t, y, k, p, st, w, m, a, ev, fired, rel)
-    metrics(t, y, p, st, w, a, cl, tally)
+    metrics(t, y, p, st, w, a, cl, row0 if between else row0[:0], tally)
     if between:
-        clearance_rate(y, k, p, st, w, cl, yd, clt, rate0)
+        clearance_rate(y, k, p, st, w, cl, yd, clt, rate0, row0, row_rate0, moved)
     record(b, t, y, p, st, w, m, a, cl, hist)
     next_hist = next_history(t, 0.0, p, st)
     steps = 0
@@ -633,12 +639,15 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist):
         steps += 1
         work[0] += dq[0]
         work[1] += dq[1]
-        metrics(t, y, p, st, w, a, cl, tally)
+        metrics(t, y, p, st, w, a, cl, row1 if between else row1[:0], tally)
         if between:
-            clearance_rate(y, k, p, st, w, cl, yd, clt, rate1)
+            clearance_rate(y, k, p, st, w, cl, yd, clt, rate1, row1, row_rate1, moved)
             fused_between(t0, y_start, h, k_start, S, k_end, (t - t0) / h, (ROOT_ATOL + ROOT_RTOL * abs(t0)) / h,
-                          p, st, w, yd, clt, g, cl_start, cl, rate0, rate1, tally[4], tally[5])
+                          p, st, w, yd, clt, g, cl_start, cl, rate0, rate1, row0, row_rate0, row_rate1,
+                          tally[4], tally[5])
             _copy(rate0, rate1)
+            _copy(row0, row1)
+            _copy(row_rate0, row_rate1)
         changed = apply(t, fired, p, st, m, rel)
         changed |= scheduled_actions(t, p, st, m, rel)
         if changed:
@@ -669,6 +678,7 @@ def run(idx, P, st, w, out, hist):
     fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
     C, g, Q = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2 + 3 * st[N_CL_ROW]), np.zeros((2, 7, 2))
+    CR = np.zeros((5, st[N_CL_ROW]))
     for i in range(idx.shape[0]):
         b = idx[i]
-        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, C, g, Q, hist)
+        out.status[b] = one(b, P[i], st, out, w, m, A, E, Y, fired, sign0, live, cl, C, CR, g, Q, hist)

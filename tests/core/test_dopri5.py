@@ -301,24 +301,50 @@ def test_each_nearest_row_is_searched_on_its_own():
     assert fx[0] == pytest.approx(0.2, abs=1e-9)
 
 
+def test_a_row_can_flag_a_pair_whose_own_rates_do_not():
+    """``reaching``: a pair rising at both ends of a 1 s step, with a second row 0.05 mm above its
+    nearest and falling at 0.5 mm/s at the start (a ring rolling in a tube: the next point takes
+    over): carried on for the step it would pass 0.45 mm below the ends, so the pair is flagged; a
+    row that does not fall at the start, or does not rise at the end, or would not get below the
+    ends at its start rate, does not flag it."""
+    starts = np.array([0])
+    low = np.array([[0.14854]])
+    one = np.ones(1)
+    flag = lambda d0, r0, r1: closest.reaching(np.array([[0.14854, d0]]), np.array([[0.002, r0]]),   # noqa: E731
+                                               np.array([[1.46, r1]]), one, low, starts)[0, 0]
+    assert flag(0.14859, -0.0005, 1.46)
+    assert not flag(0.14859, +0.0005, 1.46)
+    assert not flag(0.14859, -0.0005, -0.1)
+    assert not flag(0.14859, -0.00004, 1.46)       # 0.14855 at the end of its line: above the ends
+
+
+# dispersed stage_skirt samples (their index in its design) whose last dopri5 step is 1 s of free
+# flight with the clearance minimum inside; the value the search on the pair's least reported
+RING_CASES = {1289: (0.13381, "one ring point dips to 0.13381 m, then another falls to 0.13355 m where it passes"
+                              " the skirt's end: two dips in one bracket of the grid"),
+              1206: (0.14811, "the clearance rises at the step's start while the next ring point, 0.05 mm"
+                              " farther, falls: the ring rolls and dips to 0.14797 m inside")}
+
+
 @pytest.mark.parametrize("engine", ENGINES)
-def test_a_ring_leaving_the_tube_inside_a_long_step(engine):
-    """A dispersed stage_skirt sample (index 1289 of its design) whose last dopri5 step is 1 s of
-    free flight: inside it one ring point's clearance dips to 0.13381 m, then another's falls to
-    0.13355 m where the point passes the skirt's end. The reference is rk4 at dt 1e-5 reading its
-    step ends (off by at most the clearance rate, 0.2 m/s, times dt: 2e-6 m); the search on the
-    pair's least reported 0.13381 m, 2.7e-4 m high."""
+@pytest.mark.parametrize("index", sorted(RING_CASES))
+def test_a_ring_in_the_skirt_inside_a_long_step(index, engine):
+    """The reference is rk4 at dt 1e-5 reading its step ends (off by at most the clearance rate, 0.2
+    m/s, times dt: 2e-6 m; its time is the first step end within ``MIN_TIME_TIE`` of its least,
+    up to 1e-4 s before the bottom of a smooth dip); the search before this reported the minima
+    of ``RING_CASES``, 1.4e-4 and 2.7e-4 m high."""
     sc = load(examples.path("stage_skirt.yaml"))
     doc = sc.model_dump(mode="json", exclude_none=True)
-    doc["sampling"]["samples"] = 1290
-    drawn = Design.of(validate(doc)).inputs(np.array([1289]))
+    doc["sampling"]["samples"] = index + 1
+    drawn = Design.of(validate(doc)).inputs(np.array([index]))
     fine = dict(doc, simulation={**doc["simulation"], "dt": 1e-5})
     ref = simulate(*compile_scenario(validate(fine), drawn, 1), engine="numba")
     doc["simulation"].update(integrator="dopri5", rtol=1e-8, atol=1e-11, dt=0.05)
     res = simulate(*compile_scenario(validate(doc), drawn, 1), engine=engine)
     assert res.steps[0] < 40
+    assert ref.clearance_min[0, 0] < RING_CASES[index][0] - 1e-4
     assert res.clearance_min[0, 0] == pytest.approx(ref.clearance_min[0, 0], abs=2e-6)
-    assert res.clearance_min_time[0, 0] == pytest.approx(ref.clearance_min_time[0, 0], abs=2e-5)
+    assert res.clearance_min_time[0, 0] == pytest.approx(ref.clearance_min_time[0, 0], abs=2e-4)
 
 
 def test_a_plateau_is_its_own_minimum():
