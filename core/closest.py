@@ -160,11 +160,10 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
     """
     R, P = cl0.shape
     starts = np.arange(P) if starts is None else np.asarray(starts)
-    ends = np.append(starts[1:], -1)
     best, best_at = np.full((R, P), np.inf), np.zeros((R, P))
     for q in range(P):
         rows = np.flatnonzero(search[:, q])
-        n, cols = len(rows), slice(starts[q], ends[q] if q + 1 < P else None)
+        n, cols = len(rows), slice(starts[q], starts[q + 1] if q + 1 < P else None)
         grid = np.empty((n, GRID + 2))
         grid[:, 0], grid[:, -1] = cl0[rows, q], cl1[rows, q]
         width = 1
@@ -218,17 +217,11 @@ def _fused_step(a, b, x, w, v, fx, fw, fv, d, e, tol1):
 
 
 @njit(**JIT)
-def _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl):
+def _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl, rows):
+    """The pairs' clearances at theta into ``cl (P,)``, the rows' distances into ``rows`` unless empty."""
     fused_dense(y0, h, k0, S, k1, theta, yd)
     kin.kinematics(yd, st, w)
-    distance.evaluate(yd, p, st, w, cl, cl[:0])
-
-
-@njit(**JIT)
-def _fused_rows(theta, y0, h, k0, S, k1, p, st, w, yd, q, out):
-    fused_dense(y0, h, k0, S, k1, theta, yd)
-    kin.kinematics(yd, st, w)
-    distance.rows(yd, p, st, w, q, out)
+    distance.evaluate(yd, p, st, w, cl, rows)
 
 
 @njit(**JIT)
@@ -242,7 +235,7 @@ def _fused_row(theta, y0, h, k0, S, k1, p, st, w, yd, r):
 def _fused_value(theta, y0, h, k0, S, k1, p, st, w, yd, cl, q, r):
     """Row r's distance at theta, or for r < 0 pair q's clearance (the least of its rows)."""
     if r < 0:
-        _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl)
+        _fused_at(theta, y0, h, k0, S, k1, p, st, w, yd, cl, cl[:0])
         return cl[q]
     return _fused_row(theta, y0, h, k0, S, k1, p, st, w, yd, r)
 
@@ -305,7 +298,7 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
         g[0], g[GRID + 1] = cl0[q], cl1[q]
         inside = math.inf
         for i in range(1, GRID + 1):
-            _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl)
+            _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl, cl[:0])
             g[i] = cl[q]
             inside = min(inside, g[i])
         if not (own or inside < ends):
@@ -323,8 +316,8 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
         vals = g[GRID + 2:]         # (3, R): the rows at the bracket's middle, left and right points
         for j in range(3 if width > 1 else 0):
             off = 0 if j == 0 else (-1 if j == 1 else 1)
-            _fused_rows(theta_end * ((low + off) / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, q,
-                        vals[j * R:(j + 1) * R])
+            _fused_at(theta_end * ((low + off) / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl,
+                      vals[j * R:(j + 1) * R])
         c0, c1 = -1, -1
         for j in range(3 if width > 1 else 0):
             r = -1

@@ -258,9 +258,10 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
     k, aux, ev = run.end_eval(run.t, run.y, run.mode, params)
     k, aux, ev = _settle(run, all_idx, k, aux, ev)
     q = aux.power.copy()
-    _metrics(run, all_idx, aux)
+    rows = _metrics(run, all_idx, aux)
     if run.adaptive and model.clearance.n_pair:
-        run.cl_rate, run.row_now, run.row_rate = _clearance_rate(run, all_idx, k)
+        run.cl_rate, run.row_rate = _clearance_rate(run, all_idx, k, rows)
+        run.row_now = rows
     _record(run, all_idx, aux)
     active = np.ones(B, bool)
     while active.any():
@@ -312,9 +313,9 @@ def _integrate(run: _Run, should_stop: Callable[[], bool] | None = None) -> None
         run.work[gi] += dq[good]
         aux_g = _take_aux(aux1, good)
         cl_start = run.cl_now[gi].copy()
-        _metrics(run, gi, aux_g)
+        rows = _metrics(run, gi, aux_g)
         if run.adaptive and model.clearance.n_pair:
-            _between(run, gi, *span, cl_start, k1[good])
+            _between(run, gi, *span, cl_start, k1[good], rows)
         # actions: state events, then the scheduled releases at the new time
         mode_g = run.mode.take(gi)
         released_j, released_b = events.apply(fired[good], mode_g, run.lay)
@@ -539,8 +540,9 @@ def _settle(run: _Run, gi: np.ndarray, k, aux: Aux, ev):
     return k, aux, ev
 
 
-def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
-    """Fold the state at the end of an accepted step (or at t = 0) into the running metrics."""
+def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> np.ndarray:
+    """Fold the state at the end of an accepted step (or at t = 0) into the running metrics;
+    returns the clearance rows' distances there ``(len(gi), C)``."""
     run.redundant[gi] |= aux.redundant
     force = np.concatenate((aux.joint_force, aux.bushing_force), axis=1)
     moment = np.concatenate((aux.joint_moment, aux.bushing_moment), axis=1)
@@ -553,35 +555,37 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> None:
     run.load_min[gi] = np.minimum(run.load_min[gi], load)
     run.drift[gi] = np.maximum(run.drift[gi], drift)
     run.drift_rot[gi] = np.maximum(run.drift_rot[gi], drift_rot)
-    if run.model.clearance.n_pair:
-        cl = clearance.evaluate(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
-        better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
-        run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
-        run.cl_min[gi] = np.minimum(run.cl_min[gi], cl)
-        run.cl_now[gi] = cl
+    if not run.model.clearance.n_pair:
+        return np.zeros((len(gi), 0))
+    rows = clearance.rows(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
+    cl = np.minimum.reduceat(rows, run.model.clearance.starts, axis=1)
+    better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
+    run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
+    run.cl_min[gi] = np.minimum(run.cl_min[gi], cl)
+    run.cl_now[gi] = cl
+    return rows
 
 
-def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(len(gi), P)`` clearance rates of the current states of samples ``gi`` (derivatives ``k``),
     forward-differenced over ``closest.RATE_STEP`` dt (``cl_now`` holds the clearances), and
-    ``(len(gi), C)`` each row's distance and rate."""
+    ``(len(gi), C)`` each row's rate (``rows`` their distances, from ``_metrics``)."""
     eps = closest.RATE_STEP * run.model.dt
-    cm, p = run.model.clearance, run.params_of(gi)
-    rows = clearance.rows(kinematics(run.y[gi]), cm, p)
-    moved = clearance.rows(kinematics(run.y[gi] + eps * k), cm, p)
+    cm = run.model.clearance
+    moved = clearance.rows(kinematics(run.y[gi] + eps * k), cm, run.params_of(gi))
     cl = np.minimum.reduceat(moved, cm.starts, axis=1)
-    return (cl - run.cl_now[gi]) / eps, rows, (moved - rows) / eps
+    return (cl - run.cl_now[gi]) / eps, (moved - rows) / eps
 
 
 def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_start: np.ndarray,
-             k_now: np.ndarray) -> None:
+             k_now: np.ndarray, rows_now: np.ndarray) -> None:
     """Fold the clearance minima inside the accepted dopri5 steps of samples ``gi`` (``core.closest``)
     into the running minima; ``step`` is (t0, y0, h, the stage derivatives, the end derivative),
-    ``k_now`` the derivatives at the steps' (possibly cut) ends."""
+    ``k_now`` the derivatives at the steps' (possibly cut) ends, ``rows_now`` the rows' distances there."""
     t0, y0, h, ks, k1 = step
     p = run.params_of(gi)
     cm = run.model.clearance
-    rate, rows_now, row_rate = _clearance_rate(run, gi, k_now)
+    rate, row_rate = _clearance_rate(run, gi, k_now, rows_now)
     search = (run.cl_rate[gi] < 0.0) & (rate > 0.0)
     reach = closest.reaching(run.row_now[gi], run.row_rate[gi], row_rate, theta_end * h,
                              np.minimum(cl_start, run.cl_now[gi]), cm.starts) & ~search

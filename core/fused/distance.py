@@ -196,15 +196,6 @@ def evaluate(y, p, st, w, out, rows):
 
 
 @njit(**JIT)
-def rows(y, p, st, w, pair, out):
-    """Distance of every row of ``pair`` into ``out (R,)`` at its row index (the others untouched)."""
-    for i in range(st[N_CL_ROW]):
-        if st[st[S_CL_PAIR] + i] == pair:
-            R, t = relative(y, p, st, w, st[st[S_CL_B1] + i], st[st[S_CL_B2] + i])
-            out[i] = _row(p, st, i, R, t)
-
-
-@njit(**JIT)
 def row(y, p, st, w, i):
     """Distance of row i."""
     R, t = relative(y, p, st, w, st[st[S_CL_B1] + i], st[st[S_CL_B2] + i])
