@@ -25,7 +25,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from campaign import parquet
-from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, describe, ranks, standardised
+from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, describe, ranked, ranks, standardised
 from campaign.subset import Estimate
 from scenario.schema import Scenario
 
@@ -34,10 +34,15 @@ PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "l
 # cost 0.4 s of a 10^4-sample campaign's 0.65 s of tables (opening the file is most of a read),
 # and all of them at once would be 8 GB at 10^7 samples and 100 metrics
 READ_BYTES = 256 * 2**20
+# the final inputs and samples files are written in row groups of about this many bytes: a row
+# group per 4096-sample chunk made the samples file of 10^5 samples take 0.20 s to write against
+# 0.12 s in one group (each group has its own pages, statistics and column metadata)
+GROUP_BYTES = 64 * 2**20
 # concurrently: the final tables are built in threads, the inputs' and the samples' file at once,
-# then the three statistics tables. Parquet's reads and writes and numpy's sorts release the GIL,
-# and the workers have left the cores idle by then: the tables of a 10^5-sample campaign took
-# 1.22-1.25 s one after the other, 1.03-1.13 s so (the rest holds the GIL)
+# then the statistics tables (summary and sensitivity in one pass, probabilities beside it).
+# Parquet's reads and writes and numpy's sorts release the GIL, and the workers have left the
+# cores idle by then: the tables of a 10^5-sample campaign took 1.22-1.25 s one after the other,
+# 1.03-1.13 s so (the rest holds the GIL); 0.50-0.60 s with the one pass and its threads
 
 
 def concatenate_all(jobs: Sequence[tuple[Sequence[Path], Path]], meta: dict[str, str]) -> list[Path]:
@@ -47,14 +52,23 @@ def concatenate_all(jobs: Sequence[tuple[Sequence[Path], Path]], meta: dict[str,
     return [d.result() for d in done]
 
 
-def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str]) -> Path:
-    """Stream the chunk files ``parts`` (in order) into ``target``, their schema with ``meta`` added."""
+def concatenate(parts: Sequence[Path], target: Path, meta: dict[str, str], budget: int = GROUP_BYTES) -> Path:
+    """Stream the chunk files ``parts`` (in order) into ``target``, their schema with ``meta`` added,
+    in row groups of about ``budget`` bytes (consecutive chunks joined)."""
     schema = pq.read_schema(parts[0])
     schema = schema.with_metadata({**schema.metadata, **{k.encode(): v.encode() for k, v in meta.items()}})
     tmp = target.with_name(f".{target.name}.tmp")
     with pq.ParquetWriter(tmp, schema, use_dictionary=parquet.dictionary_columns(schema)) as writer:
+        held: list[pa.Table] = []
+        size = 0
         for p in parts:
-            writer.write_table(pq.read_table(p).cast(schema))
+            held.append(pq.read_table(p).cast(schema))
+            size += held[-1].nbytes
+            if size >= budget:
+                writer.write_table(pa.concat_tables(held))
+                held, size = [], 0
+        if held:
+            writer.write_table(pa.concat_tables(held))
     tmp.replace(target)
     return target
 
@@ -89,25 +103,18 @@ def _column(path: Path, name: str) -> np.ndarray:
 def _columns(path: Path, names: Sequence[str], budget: int = READ_BYTES) -> Iterator[tuple[str, np.ndarray]]:
     """``(name, values)`` of the columns ``names`` in their order, as floats, read a group of
     about ``budget`` bytes at a time."""
+    for group in _groups(path, names, budget):
+        yield from group
+
+
+def _groups(path: Path, names: Sequence[str], budget: int = READ_BYTES) -> Iterator[list[tuple[str, np.ndarray]]]:
+    """:func:`_columns` a group at a time."""
     rows = max(pq.read_metadata(path).num_rows, 1)
-    group = max(1, budget // (8 * rows))
-    for k in range(0, len(names), group):
-        table = pq.read_table(path, columns=list(names[k:k + group]))
-        for name, col in zip(names[k:k + group], table.columns, strict=True):
-            yield name, col.to_numpy(zero_copy_only=False).astype(float)
-
-
-def summary(samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, str]]:
-    ok = _ok(samples, scope)
-    failed = int((~_ok(samples)[:scope]).sum())
-    units = units_of(samples)
-    rows: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
-    for m, values in _columns(samples, metric_names(samples)):
-        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": failed, **describe(values[ok])}
-        for c in SUMMARY_COLUMNS:
-            rows[c].append(stats[c])
-    out_units = {c: "" for c in SUMMARY_COLUMNS}
-    return rows, out_units
+    size = max(1, budget // (8 * rows))
+    for k in range(0, len(names), size):
+        table = pq.read_table(path, columns=list(names[k:k + size]))
+        yield [(name, col.to_numpy(zero_copy_only=False).astype(float))
+               for name, col in zip(names[k:k + size], table.columns, strict=True)]
 
 
 def events(sc: Scenario, samples: Path, scope: int | None = None) -> dict[str, np.ndarray]:
@@ -143,34 +150,49 @@ def probabilities(sc: Scenario, samples: Path, scope: int | None = None,
     return rows, {c: "" for c in rows}
 
 
-def sensitivity(inputs: Path, samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, str]]:
+def summary_and_sensitivity(inputs: Path, samples: Path, scope: int | None = None) -> tuple[dict[str, list], dict[str, list]]:
+    """The rows of ``summary`` and of ``sensitivity`` (Spearman's rho of every metric with every
+    input), in one pass over the metric columns: each column is sorted once, for its ranks and its
+    quantiles (a pass for each read every column twice and partitioned for the quantiles what the
+    ranks had sorted: the statistics of 10^5 samples took 0.55 s so, 0.23-0.25 s now)."""
     ok = _ok(samples, scope)
+    failed = int((~_ok(samples)[:scope]).sum())
+    units = units_of(samples)
     targets = [n for n in pq.read_schema(inputs).names if n != "sample"]
     x = {t: v[ok] for t, v in _columns(inputs, targets)}
-    base = {t: standardised(ranks(v)) for t, v in x.items()}
-    rows: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
-    partial: dict[bytes, dict[str, np.ndarray]] = {}   # the inputs' ranks over the finite rows of a metric
-    for m, values in _columns(samples, metric_names(samples)):
+    partial: dict[bytes, np.ndarray] = {}
+
+    def inputs_ranked(keep: np.ndarray) -> np.ndarray:
+        """``(D, k)`` the inputs' standardised ranks over the rows ``keep``: metrics nan on the
+        same rows (a joint never released) share them."""
+        key = b"" if keep.all() else np.packbits(keep).tobytes()
+        if key not in partial:
+            partial[key] = np.array(list(pool.map(lambda v: standardised(ranks(v[keep])), x.values())))
+        return partial[key].reshape(len(x), int(keep.sum()))
+
+    def one(column: tuple[str, np.ndarray]) -> tuple[dict, np.ndarray | None, np.ndarray]:
+        m, values = column
         y = values[ok]
         keep = np.isfinite(y)
-        if keep.sum() < 3:
-            rho = np.full(len(targets), np.nan)
-        else:
-            ry = standardised(ranks(y[keep]))
-            if keep.all():
-                rx = base
-            else:       # metrics nan on the same rows (a joint never released) share their ranks
-                rx = partial.setdefault(np.packbits(keep).tobytes(), {})
-                for t in targets:
-                    if t not in rx:
-                        rx[t] = standardised(ranks(x[t][keep]))
-            rho = np.array([np.dot(rx[t], ry) for t in targets])
-        for t, r, a in zip(targets, rho, abs_ranks(rho), strict=True):
-            rows["metric"].append(m)
-            rows["input"].append(t)
-            rows["spearman"].append(r)
-            rows["abs_rank"].append(int(a))
-    return rows, {c: "" for c in rows}
+        ry, ordered = ranked(y[keep])
+        stats = {"metric": m, "unit": units.get(m, ""), "n_failed": failed, **describe(y, ordered)}
+        return stats, (standardised(ry) if keep.sum() >= 3 else None), keep
+
+    summ: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
+    sens: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
+    # the sorts release the GIL: at 10^5 samples two threads took 0.23-0.25 s, one 0.41 s
+    with ThreadPoolExecutor(2) as pool:
+        for group in _groups(samples, metric_names(samples)):
+            for stats, ry, keep in pool.map(one, group):
+                for c in SUMMARY_COLUMNS:
+                    summ[c].append(stats[c])
+                rho = np.full(len(targets), np.nan) if ry is None else inputs_ranked(keep) @ ry
+                for t, r, k in zip(targets, rho, abs_ranks(rho), strict=True):
+                    sens["metric"].append(stats["metric"])
+                    sens["input"].append(t)
+                    sens["spearman"].append(float(r))
+                    sens["abs_rank"].append(int(k))
+    return summ, sens
 
 
 def _event(row: dict) -> dict[str, Any]:
@@ -221,14 +243,13 @@ def write_statistics(sc: Scenario, out: Path, meta: dict[str, str], scope: int |
     """``summary``, ``probabilities`` and ``sensitivity`` from ``inputs`` and ``samples`` (their
     first ``scope`` rows), with the subset ``estimate`` of P(recontact) when there is one."""
     inputs, samples = out / "inputs.parquet", out / "samples.parquet"
-    with ThreadPoolExecutor(3) as pool:      # see ``concurrently``
-        tables = {"summary": pool.submit(summary, samples, scope),
-                  "probabilities": pool.submit(probabilities, sc, samples, scope, estimate),
-                  "sensitivity": pool.submit(sensitivity, inputs, samples, scope)}
-    for name, job in tables.items():
-        cols, units = job.result()
-        types = {"n": pa.int64(), "n_failed": pa.int64(), "k": pa.int64(), "abs_rank": pa.int64(),
-                 "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string(),
-                 "method": pa.string(), "levels": pa.int64()}
-        parquet.write(out / f"{name}.parquet", parquet.table(cols, units, meta,
+    with ThreadPoolExecutor(2) as pool:      # see ``concurrently``
+        both = pool.submit(summary_and_sensitivity, inputs, samples, scope)
+        probs = pool.submit(probabilities, sc, samples, scope, estimate)
+    (summ, sens), (prob, _) = both.result(), probs.result()
+    types = {"n": pa.int64(), "n_failed": pa.int64(), "k": pa.int64(), "abs_rank": pa.int64(),
+             "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string(),
+             "method": pa.string(), "levels": pa.int64()}
+    for name, cols in (("summary", summ), ("probabilities", prob), ("sensitivity", sens)):
+        parquet.write(out / f"{name}.parquet", parquet.table(cols, {c: "" for c in cols}, meta,
                                                              {c: t for c, t in types.items() if c in cols}))

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from campaign.statistics import QUANTILES, abs_ranks, clopper_pearson, describe, ranks, standardised
+from campaign.statistics import QUANTILES, abs_ranks, clopper_pearson, describe, ranked, ranks, standardised
 
 
 def test_describe_matches_scipy_quantiles_and_moments():
@@ -20,6 +20,7 @@ def test_describe_matches_scipy_quantiles_and_moments():
     assert d["mean"] == pytest.approx(np.mean(v), rel=1e-12)
     assert d["std"] == pytest.approx(stats.tstd(v), rel=1e-12)
     assert (d["min"], d["max"]) == (v.min(), v.max())
+    assert describe(x, np.sort(v)) == d                     # the sorted entries, as the summary passes them
 
 
 @settings(max_examples=60, deadline=None)
@@ -58,6 +59,7 @@ def test_ranks_are_scipys_average_ranks(values):
     makes them all nan (rankdata's nan_policy 'propagate')."""
     x = np.array(values, float)
     np.testing.assert_array_equal(ranks(x), stats.rankdata(x))
+    np.testing.assert_array_equal(ranked(x)[1], np.sort(x))        # the sort they come from, nan last
 
 
 @pytest.mark.parametrize("tied", [False, True])
@@ -96,3 +98,47 @@ def test_columns_are_read_in_groups_that_fit_the_budget(tmp_path, monkeypatch):
         assert [n for n, _ in got] == names and len(reads) == groups
         for n, v in got:
             np.testing.assert_array_equal(v, data[n])
+
+
+@pytest.mark.parametrize("scope", [None, 150])
+def test_summary_and_sensitivity_against_scipy_on_the_ok_rows(tmp_path, scope):
+    """``assemble.summary_and_sensitivity`` on a samples file with failed rows, a metric nan on some
+    rows (two metrics nan on the same rows share the inputs' ranks over the others), a constant
+    metric and a tied one: each summary row against numpy's quantiles and moments of the ok, finite
+    rows within ``scope``, each rho against scipy's spearmanr over the same rows."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from campaign import assemble
+
+    rng = np.random.default_rng(5)
+    n = 200
+    x = {"a": rng.normal(size=n), "b": rng.uniform(size=n), "c": rng.integers(0, 4, n).astype(float)}
+    gap = rng.uniform(size=n) < 0.2
+    y = {"lin": 2 * x["a"] + 0.1 * rng.normal(size=n), "gap1": np.where(gap, np.nan, x["b"] ** 3),
+         "gap2": np.where(gap, np.nan, -x["a"] + x["b"]), "flat": np.full(n, 1.5),
+         "tied": np.round(x["a"] + x["c"], 0)}
+    status = np.where(rng.uniform(size=n) < 0.1, "failed", "ok")
+    units = {"lin": "m", "gap1": "N", "gap2": "s", "flat": "", "tied": "kg"}
+    meta = {b"units": __import__("json").dumps(units).encode()}
+    pq.write_table(pa.table({"sample": np.arange(n), **x}), tmp_path / "inputs.parquet")
+    pq.write_table(pa.table({"sample": np.arange(n), "status": status, **y}).replace_schema_metadata(meta),
+                   tmp_path / "samples.parquet")
+    summ, sens = assemble.summary_and_sensitivity(tmp_path / "inputs.parquet", tmp_path / "samples.parquet", scope)
+    ok = status == "ok"
+    ok[slice(scope, None) if scope is not None else slice(0, 0)] = False
+    assert summ["metric"] == list(y)
+    for k, m in enumerate(y):
+        v = y[m][ok & np.isfinite(y[m])]
+        assert summ["n"][k] == len(v) and summ["n_failed"][k] == int(np.sum(status[:scope] != "ok"))
+        assert summ["unit"][k] == units[m]
+        np.testing.assert_array_equal([summ[q][k] for q in QUANTILES], np.quantile(v, list(QUANTILES.values())))
+        assert summ["mean"][k] == pytest.approx(v.mean(), rel=1e-12)
+        for t in x:
+            row = next(i for i in range(len(sens["metric"])) if sens["metric"][i] == m and sens["input"][i] == t)
+            keep = ok & np.isfinite(y[m])
+            ref = stats.spearmanr(x[t][keep], y[m][keep]).statistic if np.ptp(y[m][keep]) > 0 else np.nan
+            if np.isnan(ref):
+                assert np.isnan(sens["spearman"][row])
+            else:
+                assert sens["spearman"][row] == pytest.approx(ref, abs=1e-12)
