@@ -1,6 +1,6 @@
 """The final tables of a campaign, built from its chunk files (SPEC 8).
 
-``inputs`` and ``samples`` are streamed chunk by chunk into one file each, in sample order;
+``inputs`` and ``samples`` are streamed from the chunk files into one file each, in sample order;
 ``summary``, ``probabilities`` and ``sensitivity`` then read those files a few columns at a time,
 so memory grows with the columns of one metric, not with the whole table.
 
@@ -13,6 +13,7 @@ first ``scope`` rows: the chain levels' samples are conditional on small clearan
 
 from __future__ import annotations
 
+import itertools
 import json
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -34,9 +35,10 @@ PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "l
 # cost 0.4 s of a 10^4-sample campaign's 0.65 s of tables (opening the file is most of a read),
 # and all of them at once would be 8 GB at 10^7 samples and 100 metrics
 READ_BYTES = 256 * 2**20
-# the final inputs and samples files are written in row groups of about this many bytes: a row
-# group per 4096-sample chunk made the samples file of 10^5 samples take 0.20 s to write against
-# 0.12 s in one group (each group has its own pages, statistics and column metadata)
+# the final inputs and samples files are written in row groups of about this many bytes, not one
+# per chunk: the samples file of 10^5 samples took 0.20 s to assemble from 25 chunks so, 0.17 s
+# in one group (each group has its own pages, statistics and column metadata), and readers
+# prefer large groups
 GROUP_BYTES = 64 * 2**20
 # concurrently: the final tables are built in threads, the inputs' and the samples' file at once,
 # then the statistics tables (summary and sensitivity in one pass, probabilities beside it).
@@ -113,7 +115,7 @@ def _groups(path: Path, names: Sequence[str], budget: int = READ_BYTES) -> Itera
     size = max(1, budget // (8 * rows))
     for k in range(0, len(names), size):
         table = pq.read_table(path, columns=list(names[k:k + size]))
-        yield [(name, col.to_numpy(zero_copy_only=False).astype(float))
+        yield [(name, col.to_numpy(zero_copy_only=False).astype(float, copy=False))
                for name, col in zip(names[k:k + size], table.columns, strict=True)]
 
 
@@ -180,10 +182,13 @@ def summary_and_sensitivity(inputs: Path, samples: Path, scope: int | None = Non
 
     summ: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
     sens: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
-    # the sorts release the GIL: at 10^5 samples two threads took 0.23-0.25 s, one 0.41 s
-    with ThreadPoolExecutor(2) as pool:
-        for group in _groups(samples, metric_names(samples)):
-            for stats, ry, keep in pool.map(one, group):
+    # the sorts release the GIL: at 10^5 samples two threads took 0.23-0.25 s, one 0.41 s. Two
+    # columns at a time, so that no more than two metrics' ranks wait in memory
+    threads = 2
+    with ThreadPoolExecutor(threads) as pool:
+        columns = (c for group in _groups(samples, metric_names(samples)) for c in group)
+        while batch := list(itertools.islice(columns, threads)):
+            for stats, ry, keep in pool.map(one, batch):
                 for c in SUMMARY_COLUMNS:
                     summ[c].append(stats[c])
                 rho = np.full(len(targets), np.nan) if ry is None else inputs_ranked(keep) @ ry

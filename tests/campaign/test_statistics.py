@@ -142,3 +142,28 @@ def test_summary_and_sensitivity_against_scipy_on_the_ok_rows(tmp_path, scope):
                 assert np.isnan(sens["spearman"][row])
             else:
                 assert sens["spearman"][row] == pytest.approx(ref, abs=1e-12)
+
+
+def test_chunk_files_are_joined_in_row_groups_of_the_budget(tmp_path):
+    """``assemble.concatenate``: the rows of every part in order, the schema's metadata with the
+    campaign's added, and consecutive parts joined into row groups of about the byte budget (a
+    group closes once it holds the budget, so 3 parts of 1600 bytes make groups of 2 and 1 at a
+    budget of 3000 bytes, one group each at 1 byte, one in all at 1 GB)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from campaign import assemble
+
+    parts = []
+    for k in range(3):
+        t = pa.table({"sample": np.arange(100 * k, 100 * k + 100), "x": np.arange(100) * 0.5 + k})
+        assert t.nbytes == 1600
+        parts.append(tmp_path / f"p{k}.parquet")
+        pq.write_table(t.replace_schema_metadata({b"units": b"{}"}), parts[-1])
+    for budget, groups in ((3000, [200, 100]), (1, [100, 100, 100]), (2**30, [300])):
+        target = assemble.concatenate(parts, tmp_path / "all.parquet", {"campaign": "c1"}, budget)
+        meta = pq.read_metadata(target)
+        assert [meta.row_group(g).num_rows for g in range(meta.num_row_groups)] == groups
+        got = pq.read_table(target)
+        np.testing.assert_array_equal(got.column("sample").to_numpy(), np.arange(300))
+        assert got.schema.metadata[b"campaign"] == b"c1" and got.schema.metadata[b"units"] == b"{}"
