@@ -121,9 +121,6 @@ def _prefix_end(tallies: dict[int, _Tally], chunk_size: int, ci_width: float | N
     return None
 
 
-
-
-
 def finish(sc: Scenario, out: Path, plan: Plan, used: Iterable[tuple[int, int]], runner: ChunkRunner,
            estimate: levels.Estimate | None = None, sobol_spans: list[tuple[int, int]] | None = None,
            offload: Offload | None = None) -> dict[str, Any]:
