@@ -156,7 +156,7 @@ def summary_and_sensitivity(inputs: Path, samples: Path, scope: int | None = Non
     """The rows of ``summary`` and of ``sensitivity`` (Spearman's rho of every metric with every
     input), in one pass over the metric columns: each column is sorted once, for its ranks and its
     quantiles (a pass for each read every column twice and partitioned for the quantiles what the
-    ranks had sorted: the statistics of 10^5 samples took 0.55 s so, 0.23-0.25 s now)."""
+    ranks had sorted: the statistics of 10^5 samples took 0.55 s so, 0.23-0.28 s now)."""
     ok = _ok(samples, scope)
     failed = int((~_ok(samples)[:scope]).sum())
     units = units_of(samples)
@@ -182,7 +182,7 @@ def summary_and_sensitivity(inputs: Path, samples: Path, scope: int | None = Non
 
     summ: dict[str, list] = {c: [] for c in SUMMARY_COLUMNS}
     sens: dict[str, list] = {c: [] for c in ("metric", "input", "spearman", "abs_rank")}
-    # the sorts release the GIL: at 10^5 samples two threads took 0.23-0.25 s, one 0.41 s. Two
+    # the sorts release the GIL: at 10^5 samples two threads took 0.23-0.28 s, one 0.41 s. Two
     # columns at a time, so that no more than two metrics' ranks wait in memory
     threads = 2
     with ThreadPoolExecutor(threads) as pool:
