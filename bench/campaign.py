@@ -23,7 +23,12 @@ and prints the campaign's rate per worker as a fraction of the core's rate with 
 per cent within minutes here, so the core with every core busy is measured before, between and
 after the two campaigns, and each campaign is set against the mean of the two measurements that
 bracket it (the marginal rate against the mean of all three); the three are printed, so a run
-whose machine changed speed under it shows as such. With the peak resident memory of this
+whose machine changed speed under it shows as such. The same ratio is also printed as two
+factors measured in CPU time, which the machine's speed of the moment (its stolen time, its other
+processes) hardly moves: the share of the workers' CPU time that the kernel's work accounts for
+(the samples over the kernel's rate per CPU second, measured with the same two kernels at once),
+and the share of the cores' time the workers had, the rest going to this process (driver,
+scheduler, nannies) or idle. With the peak resident memory of this
 process and of each worker for both sizes (flat in N: chunks go to disk as they finish and the
 final tables are streamed), and against the per-sample scipy loop of ``bench/engine.py``
 (solve_ivp's DOP853 at rtol 1e-9 from event to event, the nominal sample, ``baseline`` times).
@@ -66,13 +71,24 @@ def peak_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def core_rate(sc, batch: int) -> float:
+def cpu_seconds() -> float:
+    """User and system CPU time of this process, all its threads."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def core_rates(sc, batch: int) -> tuple[float, float]:
+    """The kernel's samples per second of wall time and per second of this process's CPU time."""
     ids = np.arange(1, batch + 1)
     sc = with_sampling(sc, batch + 1, None)
     model, params = compile_scenario(sc, Design.of(sc).inputs(ids), batch)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), cpu_seconds()
     simulate(model, params)
-    return batch / (time.perf_counter() - t)
+    return batch / (time.perf_counter() - t), batch / (cpu_seconds() - c)
+
+
+def core_rate(sc, batch: int) -> float:
+    return core_rates(sc, batch)[0]
 
 
 def outside_kernel_ms(sc, chunk_size: int, chunks: int = 6) -> float:
@@ -126,21 +142,24 @@ def scenario(simulation: dict):
     return validate({**doc, "simulation": {**doc["simulation"], **simulation}})
 
 
-def _core_at(start: float, batch: int, simulation: dict) -> float:
+def _core_at(start: float, batch: int, simulation: dict) -> tuple[float, float]:
     base = scenario(simulation)
     core_rate(base, 64)
     time.sleep(max(0.0, start - time.time()))
-    return max(core_rate(base, batch) for _ in range(2))
+    runs = [core_rates(base, batch) for _ in range(2)]
+    return max(r[0] for r in runs), max(r[1] for r in runs)
 
 
-def core_rate_all_cores(batch: int, processes: int, simulation: dict) -> float:
-    """Mean of ``processes`` processes' kernel rates, measured at the same time."""
+def core_rate_all_cores(batch: int, processes: int, simulation: dict) -> tuple[float, float]:
+    """Mean of ``processes`` processes' kernel rates, measured at the same time: per second of
+    wall time, and per second of each process's CPU time (which a machine's stolen time and its
+    other processes hardly move, unlike the first)."""
     import concurrent.futures as cf
     import multiprocessing as mp
     with cf.ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn")) as pool:
         start = time.time() + 15.0          # all imported and warm by then
         rates = list(pool.map(_core_at, [start] * processes, [batch] * processes, [simulation] * processes))
-    return float(np.mean(rates))
+    return float(np.mean([r[0] for r in rates])), float(np.mean([r[1] for r in rates]))
 
 
 def scipy_loop_rate(samples: int) -> float:
@@ -153,15 +172,25 @@ def scipy_loop_rate(samples: int) -> float:
     return samples / (time.perf_counter() - t)
 
 
-def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float]]:
+def _worker_cpu() -> float:
+    import resource
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float], float, float]:
+    """Wall time, the workers' peak RSS (MiB), and the CPU seconds of the workers (summed) and of
+    this process (the driver, with the local cluster's scheduler and nannies) over the campaign."""
     out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
     try:
         client.run(lambda: None)                      # workers up (and warming) before the clock
+        w0, c0 = sum(client.run(_worker_cpu).values()), cpu_seconds()
         t = time.perf_counter()
         driver.run(sc, out, Executor(client), chunk_size=chunk_size)
         elapsed = time.perf_counter() - t
+        w1, c1 = sum(client.run(_worker_cpu).values()), cpu_seconds()
         mem = list(client.run(lambda: __import__("resource").getrusage(0).ru_maxrss / 1024.0).values())
-        return elapsed, mem
+        return elapsed, mem, w1 - w0, c1 - c0
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -214,15 +243,19 @@ def main() -> None:
     alone = core_rate(base, args.chunk_size)
     print(f"a chunk of {args.chunk_size} outside the kernel: {outside_kernel_ms(base, args.chunk_size):.1f} ms"
           f" (the kernel alone takes {1e3 * args.chunk_size / alone:.0f} ms for it)")
-    cores = [core_rate_all_cores(args.chunk_size, args.workers, simulation)]
+    first, first_cpu = core_rate_all_cores(args.chunk_size, args.workers, simulation)
+    cores, cpus = [first], [first_cpu]
     print(f"core, B={args.chunk_size}: {alone:.1f} samples/s in one process alone, {cores[0]:.1f} per process"
-          f" with {args.workers} at once (the baseline below, measured again after each campaign)")
+          f" with {args.workers} at once (the baseline below, measured again after each campaign), {cpus[0]:.1f}"
+          f" per CPU second")
     rows = []
     for n in (args.small, args.samples):
         sc = with_sampling(base, n, None)
         with connect(n_workers=args.workers) as client:
-            elapsed, mem = campaign_rate(sc, client, args.chunk_size)
-        cores.append(core_rate_all_cores(args.chunk_size, args.workers, simulation))
+            elapsed, mem, worker_cpu, driver_cpu = campaign_rate(sc, client, args.chunk_size)
+        rate, cpu = core_rate_all_cores(args.chunk_size, args.workers, simulation)
+        cores.append(rate)
+        cpus.append(cpu)
         core = (cores[-2] + cores[-1]) / 2
         per_worker = n / elapsed / args.workers
         rows.append((n, elapsed, max(mem)))
@@ -230,6 +263,13 @@ def main() -> None:
               f" {per_worker:.1f} per worker = {per_worker / core:.2f} of the core ({core:.1f}, the mean of"
               f" {cores[-2]:.1f} before and {cores[-1]:.1f} after); peak RSS driver {peak_mib():.0f} MiB,"
               f" worker {max(mem):.0f} MiB")
+        # the ratio above, as two factors that the machine's speed of the moment hardly moves: the
+        # share of the workers' CPU that was the kernel's work, and of the cores that was the workers'
+        kernel_cpu = n / ((cpus[-2] + cpus[-1]) / 2)
+        print(f"  CPU: workers {worker_cpu:.1f} s, of which the kernel's work {kernel_cpu / worker_cpu:.2f} (at its"
+              f" {(cpus[-2] + cpus[-1]) / 2:.0f} samples per CPU second with {args.workers} at once); the"
+              f" workers {worker_cpu / (elapsed * args.workers):.2f} of the cores' time, this process (driver,"
+              f" scheduler, nannies) {driver_cpu:.1f} s = {driver_cpu / (elapsed * args.workers):.2f}")
     (n1, t1, w1), (n2, t2, w2) = rows
     marginal = (n2 - n1) / (t2 - t1) / args.workers
     core = float(np.mean(cores))
