@@ -99,15 +99,19 @@ def evaluate(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:
     """Clearance of every pair, ``(B, P)`` m: the least of its rows (``rows``)."""
     if cm.n_pair == 0:
         return np.zeros((kin.r_W.shape[0], 0))
-    return np.minimum.reduceat(rows(kin, cm, params), cm.starts, axis=1)
+    return least(rows(kin, cm, params), cm)
+
+
+def least(rows: np.ndarray, cm: ClearanceModel) -> np.ndarray:
+    """``(B, P)`` each pair's clearance, the least of its rows' distances ``rows (B, C)``."""
+    return np.minimum.reduceat(rows, cm.starts, axis=1)
 
 
 def rows(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:
     """Distance of every primitive row, ``(B, C)`` m, pair by pair: pair q's rows are the columns
     from ``cm.starts[q]`` to the next start."""
     B = kin.r_W.shape[0]
-    n_cols = sum(len(v) for v in cm.rows.values())
-    buf = np.empty((B, n_cols))
+    buf = np.empty((B, cm.n_row))
     cg = params["body_cg"]
     for kind, bodies in cm.bodies.items():
         if len(bodies) == 0:

@@ -143,6 +143,17 @@ def _least(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray,
     return lambda idx, theta: at(rows[idx], theta)[:, cols].min(axis=1)
 
 
+def _rows_at(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray, theta_end: np.ndarray,
+             cols: slice, inner: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """``(n, width)`` the pair's rows at the grid points ``point (n,)`` of the steps ``rows``: those of
+    the interior points from ``inner (n, GRID, width)``, the steps' ends evaluated."""
+    out = inner[np.arange(len(rows)), np.clip(point - 1, 0, GRID - 1)]
+    end = (point == 0) | (point == GRID + 1)
+    if end.any():
+        out[end] = at(rows[end], theta_end[rows[end]] * (point[end] / (GRID + 1)))[:, cols]
+    return out
+
+
 def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray, cl1: np.ndarray,
             theta_end: np.ndarray, search: np.ndarray, tol: np.ndarray,
             starts: np.ndarray | None = None, grid_only: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -166,13 +177,12 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
         n, cols = len(rows), slice(starts[q], starts[q + 1] if q + 1 < P else None)
         grid = np.empty((n, GRID + 2))
         grid[:, 0], grid[:, -1] = cl0[rows, q], cl1[rows, q]
-        width = 1
-        for i in range(1, GRID + 1):
-            values = at(rows, theta_end[rows] * (i / (GRID + 1)))[:, cols]
-            grid[:, i], width = values.min(axis=1), values.shape[1]
+        # the pair's rows at the interior points, for the rows' own searches below
+        inner = np.stack([at(rows, theta_end[rows] * (i / (GRID + 1)))[:, cols] for i in range(1, GRID + 1)], axis=1)
+        grid[:, 1:-1], width = inner.min(axis=2), inner.shape[2]
         if grid_only is not None:
             keep = ~grid_only[rows, q] | (grid[:, 1:-1].min(axis=1) < np.minimum(grid[:, 0], grid[:, -1]))
-            rows, grid = rows[keep], grid[keep]
+            rows, grid, inner = rows[keep], grid[keep], inner[keep]
             n = len(rows)
         i = np.clip(np.argmin(grid, axis=1), 1, GRID)
         span = theta_end[rows] / (GRID + 1)
@@ -183,7 +193,7 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
         if width == 1:          # the pair's one row: searched already
             continue
         # then each row nearest at the bracket's middle, left or right point on its own
-        at3 = [at(rows, theta_end[rows] * ((i + j) / (GRID + 1)))[:, cols] for j in (0, -1, 1)]
+        at3 = [_rows_at(at, rows, theta_end, cols, inner, i + j) for j in (0, -1, 1)]
         near = np.stack([np.argmin(v, axis=1) for v in at3], axis=1)      # (n, 3) column in the pair
         for k in range(3):      # the middle point's nearest row first, then the left's, the right's
             sel = np.flatnonzero(np.all(near[:, :k] != near[:, k:k + 1], axis=1))
@@ -285,7 +295,7 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
     """``between`` for one sample, folded into its running minima ``cl_min``/``cl_time (P,)``: the
     pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0, and those ``reaching`` flags (from
     the rows' distances ``row0`` and rates ``row_rate0`` at the start, ``row_rate1`` at the end, all
-    ``(R,)``) when a grid point is below both ends; ``cl (P,)``, ``g (GRID + 2 + 3 R,)`` and
+    ``(R,)``) when a grid point is below both ends; ``cl (P,)``, ``g ((GRID + 2) (1 + R),)`` and
     ``yd (N, 13)`` are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work buffer."""
     tol1 = 0.5 * (tol + FLAT * theta_end)
     R = st[N_CL_ROW]
@@ -297,8 +307,9 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
         span = theta_end / (GRID + 1)
         g[0], g[GRID + 1] = cl0[q], cl1[q]
         inside = math.inf
+        vals = g[GRID + 2:]         # (GRID + 2, R): the rows at the grid's points, for their own searches
         for i in range(1, GRID + 1):
-            _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl, cl[:0])
+            _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl, vals[i * R:(i + 1) * R])
             g[i] = cl[q]
             inside = min(inside, g[i])
         if not (own or inside < ends):
@@ -313,16 +324,15 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
         width = 0
         for i in range(R):
             width += st[st[S_CL_PAIR] + i] == q
-        vals = g[GRID + 2:]         # (3, R): the rows at the bracket's middle, left and right points
-        for j in range(3 if width > 1 else 0):
-            off = 0 if j == 0 else (-1 if j == 1 else 1)
-            _fused_at(theta_end * ((low + off) / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl,
-                      vals[j * R:(j + 1) * R])
+        for e in (0, GRID + 1):     # a step's end next to the bracket's middle: its rows too
+            if width > 1 and abs(low - e) == 1:
+                _fused_at(theta_end * (e / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl, vals[e * R:(e + 1) * R])
         c0, c1 = -1, -1
         for j in range(3 if width > 1 else 0):
+            at_j = (low + (0 if j == 0 else (-1 if j == 1 else 1))) * R       # the middle, left, right point
             r = -1
             for i in range(R):
-                if st[st[S_CL_PAIR] + i] == q and (r < 0 or vals[j * R + i] < vals[j * R + r]):
+                if st[st[S_CL_PAIR] + i] == q and (r < 0 or vals[at_j + i] < vals[at_j + r]):
                     r = i
             if r == c0 or r == c1:
                 continue
@@ -330,8 +340,8 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
                 c0 = r
             else:
                 c1 = r
-            x, fx = _fused_search(low * span, span, vals[R + r], vals[r], vals[2 * R + r], tol1, q, r, y0, h, k0,
-                                  S, k1, p, st, work, yd, cl)
+            x, fx = _fused_search(low * span, span, vals[(low - 1) * R + r], vals[low * R + r], vals[(low + 1) * R + r],
+                                  tol1, q, r, y0, h, k0, S, k1, p, st, work, yd, cl)
             if fx < best:
                 best, best_x = fx, x
         if best < cl_min[q] - MIN_TIME_TIE:

@@ -152,6 +152,10 @@ class ClearanceModel:
     def n_pair(self) -> int:
         return len(self.pair_names)
 
+    @property
+    def n_row(self) -> int:
+        return sum(len(v) for v in self.rows.values())
+
 
 class Params(dict):
     """Named arrays, each with the batch axis first: ``params["body_mass"]`` is ``(B, N)``."""

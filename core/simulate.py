@@ -128,9 +128,8 @@ class _Run:
         self.cl_time = np.zeros((B, P))
         self.cl_now = np.zeros((B, P))          # at the current state: a step's start for core.closest
         self.cl_rate = np.zeros((B, P))         # dopri5: the clearance rates there
-        C = sum(len(v) for v in model.clearance.rows.values())
-        self.row_now = np.zeros((B, C))         # dopri5: each row's distance and rate there
-        self.row_rate = np.zeros((B, C))
+        self.row_now = np.zeros((B, model.clearance.n_row))    # dopri5: each row's distance and rate there
+        self.row_rate = np.zeros((B, model.clearance.n_row))
         self.f_max = np.zeros((B, L + U))
         self.m_max = np.zeros((B, L + U))
         self.load_max = np.full((B, L + U, 6), -np.inf)     # signed extremes per axis (SPEC 13)
@@ -558,7 +557,7 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> np.ndarray:
     if not run.model.clearance.n_pair:
         return np.zeros((len(gi), 0))
     rows = clearance.rows(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
-    cl = np.minimum.reduceat(rows, run.model.clearance.starts, axis=1)
+    cl = clearance.least(rows, run.model.clearance)
     better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
     run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
     run.cl_min[gi] = np.minimum(run.cl_min[gi], cl)
@@ -573,8 +572,7 @@ def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray, rows: np.ndarray) 
     eps = closest.RATE_STEP * run.model.dt
     cm = run.model.clearance
     moved = clearance.rows(kinematics(run.y[gi] + eps * k), cm, run.params_of(gi))
-    cl = np.minimum.reduceat(moved, cm.starts, axis=1)
-    return (cl - run.cl_now[gi]) / eps, (moved - rows) / eps
+    return (clearance.least(moved, cm) - run.cl_now[gi]) / eps, (moved - rows) / eps
 
 
 def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_start: np.ndarray,

@@ -548,7 +548,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, CR, g, Q, hist)
     (4 + 6), the dense state, the step's end derivative and its start (y, k); ``C (4, P)``: the
     clearances at the step's start, trial clearances and the clearance rates at the step's ends;
     ``CR (5, R)``: the rows' distances and rates at the step's start, then at its end, and scratch;
-    ``g (GRID + 2 + 3 R,)`` scratch of ``core.closest``; ``Q (2, 7, 2)`` the step's and the trials' stage
+    ``g ((GRID + 2) (1 + R),)`` scratch of ``core.closest``; ``Q (2, 7, 2)`` the step's and the trials' stage
     rates of the quadratures.
     """
     a, a1, at = A[0], A[1], A[2]
@@ -677,7 +677,7 @@ def run(idx, P, st, w, out, hist):
     Y = np.zeros((22, N, 13))
     fired, live = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     sign0, cl = np.zeros(n), np.zeros(st[N_PAIR])
-    C, g, Q = np.zeros((4, st[N_PAIR])), np.zeros(GRID + 2 + 3 * st[N_CL_ROW]), np.zeros((2, 7, 2))
+    C, g, Q = np.zeros((4, st[N_PAIR])), np.zeros((GRID + 2) * (1 + st[N_CL_ROW])), np.zeros((2, 7, 2))
     CR = np.zeros((5, st[N_CL_ROW]))
     for i in range(idx.shape[0]):
         b = idx[i]
