@@ -172,23 +172,17 @@ def scipy_loop_rate(samples: int) -> float:
     return samples / (time.perf_counter() - t)
 
 
-def _worker_cpu() -> float:
-    import resource
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
-
-
 def campaign_rate(sc, client, chunk_size: int) -> tuple[float, list[float], float, float]:
     """Wall time, the workers' peak RSS (MiB), and the CPU seconds of the workers (summed) and of
     this process (the driver, with the local cluster's scheduler and nannies) over the campaign."""
     out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
     try:
         client.run(lambda: None)                      # workers up (and warming) before the clock
-        w0, c0 = sum(client.run(_worker_cpu).values()), cpu_seconds()
+        w0, c0 = sum(client.run(cpu_seconds).values()), cpu_seconds()
         t = time.perf_counter()
         driver.run(sc, out, Executor(client), chunk_size=chunk_size)
         elapsed = time.perf_counter() - t
-        w1, c1 = sum(client.run(_worker_cpu).values()), cpu_seconds()
+        w1, c1 = sum(client.run(cpu_seconds).values()), cpu_seconds()
         mem = list(client.run(lambda: __import__("resource").getrusage(0).ru_maxrss / 1024.0).values())
         return elapsed, mem, w1 - w0, c1 - c0
     finally:
