@@ -290,10 +290,21 @@ def apply(y, p, st, w, mode, aux):
 
     Returns False when the sample needs the reference path (see module docstring).
     """
-    L = st[N_JOINT]
     m = assemble(y, p, st, w, mode, aux)
     if m == 0:
         return True
+    L = st[N_JOINT]
+    # One weld, the commonest stack: with literal sizes LLVM unrolls the solve's loops, the same
+    # arithmetic in the same order (results bit for bit), the welded phase 18 % faster for 9 s more
+    # of the kernel's compilation (README, Measured: issue 13's ninth round)
+    if m == 6 and L == 1:
+        return _solve_rows(y, p, st, w, aux, 6, 1)
+    return _solve_rows(y, p, st, w, aux, m, L)
+
+
+@njit(**SMALL)
+def _solve_rows(y, p, st, w, aux, m, L):
+    """The solve of ``apply`` for its m assembled rows of L joints' 6 L candidates."""
     K = 6 * L
     for n in range(st[N_BODY]):
         # R I^-1 R^T, the inverse inertia in inertial axes, one column of I^-1 R^T at a time

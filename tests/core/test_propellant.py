@@ -186,12 +186,13 @@ def test_moving_cg_against_an_independent_integration(engine):
 
 # -- the two engines' terms, and the mass properties' closed form -------------------------------
 
-def _random_case(seed, B=5):
-    """A hinged pair, body a burning a ramped thrust off its axis, in uniform gravity: random
-    states near the stack's, random times and starts, the hinge engaged, sample ``seed % B``'s
-    body a exhausted."""
+def _random_case(seed, B=5, joint="hinge"):
+    """A hinged (or welded) pair, body a burning a ramped thrust off its axis, in uniform gravity:
+    random states near the stack's, random times and starts, the joint engaged, sample
+    ``seed % B``'s body a exhausted."""
+    kind = dict(WELD, type="hinge", axis=[0.0, 1.0, 0.0]) if joint == "hinge" else WELD
     doc = burner(1000.0, 300.0, (-1.5, 0.4, -0.2), 2.0e4, (-3.0, 0.3, 0.1), rate=(0.1, -0.2, 0.3),
-                 joints=[dict(WELD, type="hinge", axis=[0.0, 1.0, 0.0])], p_inertia=(30.0, 40.0, 50.0, 2.0, 0.0, -1.0))
+                 joints=[kind], p_inertia=(30.0, 40.0, 50.0, 2.0, 0.0, -1.0))
     doc["forces"][0]["thrust"] = {"time": [0.0, 0.5, 2.0, 2.5], "force": [0.0, 5e4, 3e4, 0.0]}
     doc["environment"] = {"gravity": {"model": "uniform", "vector": [0.0, 0.0, -9.81]}}
     model, params = compile_scenario(validate(doc), None, B)
@@ -248,11 +249,13 @@ def test_mass_properties_are_the_parts_summed_about_the_moving_cg(seed):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_kernel_mass_properties_and_derivative_are_the_numpy_ones(seed):
-    """On random states, times and starts, with the hinge engaged: the kernel's mass properties
+@pytest.mark.parametrize("joint", ["hinge", "weld"])
+def test_kernel_mass_properties_and_derivative_are_the_numpy_ones(seed, joint):
+    """On random states, times and starts, with the joint engaged: the kernel's mass properties
     and its whole right-hand side (loads, jet damping, the constraint solve moved to the cgs)
-    equal the numpy path's to 1e-12 of their scale."""
-    model, params, y, mode, t = _random_case(seed)
+    equal the numpy path's to 1e-12 of their scale. The weld's six rows take the kernel's solve
+    with literal sizes (``core.fused.constraints.apply``), the hinge's five the general one."""
+    model, params, y, mode, t = _random_case(seed, joint=joint)
     mp = propellant.mass_properties(t, model, params, mode.thruster_start, mode.thruster_on, mode.propellant_out)
     dy, power, aux = rhs(t, y, mode, model, params)
     p, st = layout.build(model, params)
