@@ -29,7 +29,11 @@ sample-step, 1,316 without its clearance; the lanes of 4, 8, 16, 64: 995, 759, 6
 one sample after another (lanes of 1) takes 2,313 ns: its ``(N, 13, L)`` indexing costs more than
 the kernel's flat buffers, and part of what the lanes win is that cost shared out. LLVM vectorises
 little of it (``inspect_asm``: a few dozen AVX instructions in the rotations and springs, none in
-Newton-Euler); the gain is mostly independent lanes in flight at once. A lockstep kernel would add
+Newton-Euler); the gain is mostly independent lanes in flight at once. LLVM's remarks
+(``llvmlite.binding.set_option("", "--pass-remarks-missed=loop-vectorize")`` before compiling) say
+why: "too many memory checks needed", since numba tells it nothing of which arrays alias, even with
+every input in one array; with ``--runtime-memory-check-threshold=64`` its cost model then declines
+("vectorization is not beneficial"), and the times do not move. A lockstep kernel would add
 masks, per-lane events and the work balance to this; its gain on this phase is below these figures.
 """
 
