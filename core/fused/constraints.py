@@ -6,7 +6,8 @@ solved by Cholesky with the same refinement step. A sample whose scaled inverse 
 entry above ``core.cfe.REDUNDANT`` (a closed loop, welds in parallel), or that is not positive
 definite, is handed back (``apply`` returns False) to the reference path, which splits redundant
 loads by the pseudo-inverse and warns. A row is 12 numbers: 6 on body a's ``[v_W, w_W]``, 6 on
-body b's.
+body b's. One weld alone (six rows, one joint) is solved by the same code with its sizes as
+constants, which LLVM unrolls: the same arithmetic, results bit for bit.
 """
 
 from __future__ import annotations
