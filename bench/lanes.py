@@ -63,10 +63,12 @@ from scenario.validation import load_document, validate
 FLAGS = dict(cache=False, nogil=True, error_model="numpy", fastmath={"contract"})
 
 
+@numba.njit(inline="always", **FLAGS)
 def _v(a, i, j, ln):
     return (a[i, j, ln], a[i, j + 1, ln], a[i, j + 2, ln])
 
 
+@numba.njit(inline="always", **FLAGS)
 def _m(R, n, ln, v):
     """``R_n v`` for lane ln of ``R (N, 9, L)``."""
     return (R[n, 0, ln] * v[0] + R[n, 1, ln] * v[1] + R[n, 2, ln] * v[2],
@@ -74,22 +76,20 @@ def _m(R, n, ln, v):
             R[n, 6, ln] * v[0] + R[n, 7, ln] * v[1] + R[n, 8, ln] * v[2])
 
 
+@numba.njit(inline="always", **FLAGS)
 def _mt(R, n, ln, v):
     return (R[n, 0, ln] * v[0] + R[n, 3, ln] * v[1] + R[n, 6, ln] * v[2],
             R[n, 1, ln] * v[0] + R[n, 4, ln] * v[1] + R[n, 7, ln] * v[2],
             R[n, 2, ln] * v[0] + R[n, 5, ln] * v[1] + R[n, 8, ln] * v[2])
 
 
-_v, _m, _mt = (numba.njit(inline="always", **FLAGS)(f) for f in (_v, _m, _mt))
 
-
+@numba.njit(inline="always", **FLAGS)
 def _acc(a, n, ln, v, s):
     a[n, 0, ln] += s * v[0]
     a[n, 1, ln] += s * v[1]
     a[n, 2, ln] += s * v[2]
 
-
-_acc = numba.njit(inline="always", **FLAGS)(_acc)
 
 
 @numba.njit(**FLAGS)
@@ -197,21 +197,24 @@ def rk4_steps(y, h, steps, P, S, K, L):
                     y[n, i, ln] /= q
 
 
+@numba.njit(inline="always", **FLAGS)
+def _lanes(a, g, L):
+    """The lanes ``g .. g + L`` of ``a (..., B)``, contiguous."""
+    return np.ascontiguousarray(a[..., g:g + L])
+
+
 @numba.njit(**FLAGS)
 def run_lanes(y, h, steps, P, L):
     """Every sample of ``y (N, 13, B)`` in lanes of L (B a multiple of L), each lane group for
     ``steps`` steps; the parameters ``P`` with the same last axis B."""
     N, B = y.shape[0], y.shape[2]
-    E = P[5].shape[0]
     S = (np.empty((N, 9, L)), np.empty((N, 3, L)), np.empty((N, 3, L)))
     K = np.empty((5, N, 13, L))
     yl = np.empty((N, 13, L))
     for g in range(0, B, L):
         yl[:] = y[:, :, g:g + L]
-        Pl = (np.ascontiguousarray(P[0][:, :, g:g + L]), np.ascontiguousarray(P[1][:, g:g + L]),
-              np.ascontiguousarray(P[2][:, :, g:g + L]), np.ascontiguousarray(P[3][:, :, g:g + L]),
-              np.ascontiguousarray(P[4][:, :, g:g + L]), np.ascontiguousarray(P[5][:, :, g:g + L]),
-              np.ascontiguousarray(P[6][:E, :, g:g + L]))
+        Pl = (_lanes(P[0], g, L), _lanes(P[1], g, L), _lanes(P[2], g, L), _lanes(P[3], g, L),
+              _lanes(P[4], g, L), _lanes(P[5], g, L), _lanes(P[6], g, L))
         rk4_steps(yl, h, steps, Pl, S, K, L)
         y[:, :, g:g + L] = yl
 

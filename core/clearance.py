@@ -99,12 +99,13 @@ def evaluate(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:
     """Clearance of every pair, ``(B, P)`` m: the least of its rows (``rows``)."""
     if cm.n_pair == 0:
         return np.zeros((kin.r_W.shape[0], 0))
-    return least(rows(kin, cm, params), cm)
+    return least(rows(kin, cm, params), cm.starts)
 
 
-def least(rows: np.ndarray, cm: ClearanceModel) -> np.ndarray:
-    """``(B, P)`` each pair's clearance, the least of its rows' distances ``rows (B, C)``."""
-    return np.minimum.reduceat(rows, cm.starts, axis=1)
+def least(rows: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``(B, P)`` each pair's clearance, the least of its rows' distances ``rows (B, C)``, pair q's
+    rows being the columns from ``starts[q]`` to the next start (``ClearanceModel.starts``)."""
+    return np.minimum.reduceat(rows, starts, axis=1)
 
 
 def rows(kin: Kinematics, cm: ClearanceModel, params: dict) -> np.ndarray:

@@ -53,7 +53,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from core.clearance import MIN_TIME_TIE
+from core.clearance import MIN_TIME_TIE, least
 from core.control import fused_dense
 from core.fused import distance, kin
 from core.fused.cache import njit
@@ -143,18 +143,18 @@ def _least(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray,
     return lambda idx, theta: at(rows[idx], theta)[:, cols].min(axis=1)
 
 
-def _rows_at(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows: np.ndarray, theta_end: np.ndarray,
-             cols: slice, inner: np.ndarray, point: np.ndarray) -> np.ndarray:
+def _rows_at(rows: np.ndarray, cols: slice, inner: np.ndarray, rows0: np.ndarray, rows1: np.ndarray,
+             point: np.ndarray) -> np.ndarray:
     """``(n, width)`` the pair's rows at the grid points ``point (n,)`` of the steps ``rows``: those of
-    the interior points from ``inner (n, GRID, width)``, the steps' ends evaluated."""
+    the interior points from ``inner (n, GRID, width)``, of the steps' ends from ``rows0``/``rows1``."""
     out = inner[np.arange(len(rows)), np.clip(point - 1, 0, GRID - 1)]
-    end = (point == 0) | (point == GRID + 1)
-    if end.any():
-        out[end] = at(rows[end], theta_end[rows[end]] * (point[end] / (GRID + 1)))[:, cols]
+    for end, known in ((0, rows0), (GRID + 1, rows1)):
+        at_end = point == end
+        out[at_end] = known[rows[at_end], cols]
     return out
 
 
-def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray, cl1: np.ndarray,
+def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], rows0: np.ndarray, rows1: np.ndarray,
             theta_end: np.ndarray, search: np.ndarray, tol: np.ndarray,
             starts: np.ndarray | None = None, grid_only: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The lowest clearance found inside the steps, and where.
@@ -162,15 +162,17 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
     ``at(rows, theta)`` is the distance ``(len(rows), C)`` of every row (column) of the steps
     ``rows`` at the fractions ``theta (len(rows),)`` of their steps, pair ``q``'s rows being the
     columns ``starts[q]`` up to the next start (``starts (P,)``, default one column per pair);
-    ``cl0``/``cl1 (R, P)`` are the clearances at the steps' ends, ``theta_end (R,)`` the fraction of
+    ``rows0``/``rows1 (R, C)`` are the rows' distances at the steps' ends (the states there, which
+    the caller has), ``theta_end (R,)`` the fraction of
     the step kept (1 unless an event cut it), ``search (R, P)`` the pairs to search, ``tol (R,)``
     the events' time tolerance in fractions of the step (the bracket to reach is that plus
     ``FLAT`` of the step kept). The pairs of ``grid_only (R, P)`` (flagged by ``reaching``, not by
     their own rates) are searched only when a grid point is below both ends.
     Returns the minima ``(R, P)`` (inf where not searched) and their fractions.
     """
+    starts = np.arange(rows0.shape[1]) if starts is None else np.asarray(starts)
+    cl0, cl1 = least(rows0, starts), least(rows1, starts)
     R, P = cl0.shape
-    starts = np.arange(P) if starts is None else np.asarray(starts)
     best, best_at = np.full((R, P), np.inf), np.zeros((R, P))
     for q in range(P):
         rows = np.flatnonzero(search[:, q])
@@ -193,7 +195,7 @@ def between(at: Callable[[np.ndarray, np.ndarray], np.ndarray], cl0: np.ndarray,
         if width == 1:          # the pair's one row: searched already
             continue
         # then each row nearest at the bracket's middle, left or right point on its own
-        at3 = [_rows_at(at, rows, theta_end, cols, inner, i + j) for j in (0, -1, 1)]
+        at3 = [_rows_at(rows, cols, inner, rows0, rows1, i + j) for j in (0, -1, 1)]
         near = np.stack([np.argmin(v, axis=1) for v in at3], axis=1)      # (n, 3) column in the pair
         for k in range(3):      # the middle point's nearest row first, then the left's, the right's
             sel = np.flatnonzero(np.all(near[:, :k] != near[:, k:k + 1], axis=1))
@@ -291,14 +293,18 @@ def _fused_reaching(st, q, d0, r0, r1, length, low):
 
 @njit(**JIT)
 def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, cl0, cl1, rate0, rate1,
-                  row0, row_rate0, row_rate1, cl_min, cl_time):
+                  row0, row1, row_rate0, row_rate1, cl_min, cl_time):
     """``between`` for one sample, folded into its running minima ``cl_min``/``cl_time (P,)``: the
     pairs whose rate goes from ``rate0`` < 0 to ``rate1`` > 0, and those ``reaching`` flags (from
     the rows' distances ``row0`` and rates ``row_rate0`` at the start, ``row_rate1`` at the end, all
     ``(R,)``) when a grid point is below both ends; ``cl (P,)``, ``g ((GRID + 2) (1 + R),)`` and
-    ``yd (N, 13)`` are scratch, ``cl0``/``cl1`` the clearances at the ends, ``work`` the work buffer."""
+    ``yd (N, 13)`` are scratch, ``cl0``/``cl1`` the clearances at the ends and ``row0``/``row1`` the
+    rows' distances there, ``work`` the work buffer."""
     tol1 = 0.5 * (tol + FLAT * theta_end)
     R = st[N_CL_ROW]
+    vals = g[GRID + 2:]         # (GRID + 2, R): the rows at the grid's points, for their own searches
+    for i in range(R):
+        vals[i], vals[(GRID + 1) * R + i] = row0[i], row1[i]
     for q in range(st[N_PAIR]):
         own = rate0[q] < 0.0 < rate1[q]
         ends = min(cl0[q], cl1[q])
@@ -307,7 +313,6 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
         span = theta_end / (GRID + 1)
         g[0], g[GRID + 1] = cl0[q], cl1[q]
         inside = math.inf
-        vals = g[GRID + 2:]         # (GRID + 2, R): the rows at the grid's points, for their own searches
         for i in range(1, GRID + 1):
             _fused_at(theta_end * (i / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl, vals[i * R:(i + 1) * R])
             g[i] = cl[q]
@@ -324,9 +329,6 @@ def fused_between(t0, y0, h, k0, S, k1, theta_end, tol, p, st, work, yd, cl, g, 
         width = 0
         for i in range(R):
             width += st[st[S_CL_PAIR] + i] == q
-        for e in (0, GRID + 1):     # a step's end next to the bracket's middle: its rows too
-            if width > 1 and abs(low - e) == 1:
-                _fused_at(theta_end * (e / (GRID + 1)), y0, h, k0, S, k1, p, st, work, yd, cl, vals[e * R:(e + 1) * R])
         c0, c1 = -1, -1
         for j in range(3 if width > 1 else 0):
             at_j = (low + (0 if j == 0 else (-1 if j == 1 else 1))) * R       # the middle, left, right point

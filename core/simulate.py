@@ -557,7 +557,7 @@ def _metrics(run: _Run, gi: np.ndarray, aux: Aux) -> np.ndarray:
     if not run.model.clearance.n_pair:
         return np.zeros((len(gi), 0))
     rows = clearance.rows(kinematics(run.y[gi]), run.model.clearance, run.params_of(gi))
-    cl = clearance.least(rows, run.model.clearance)
+    cl = clearance.least(rows, run.model.clearance.starts)
     better = cl < run.cl_min[gi] - clearance.MIN_TIME_TIE
     run.cl_time[gi] = np.where(better, run.t[gi][:, None], run.cl_time[gi])
     run.cl_min[gi] = np.minimum(run.cl_min[gi], cl)
@@ -572,7 +572,7 @@ def _clearance_rate(run: _Run, gi: np.ndarray, k: np.ndarray, rows: np.ndarray) 
     eps = closest.RATE_STEP * run.model.dt
     cm = run.model.clearance
     moved = clearance.rows(kinematics(run.y[gi] + eps * k), cm, run.params_of(gi))
-    return (clearance.least(moved, cm) - run.cl_now[gi]) / eps, (moved - rows) / eps
+    return (clearance.least(moved, cm.starts) - run.cl_now[gi]) / eps, (moved - rows) / eps
 
 
 def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_start: np.ndarray,
@@ -585,7 +585,8 @@ def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_s
     cm = run.model.clearance
     rate, row_rate = _clearance_rate(run, gi, k_now, rows_now)
     search = (run.cl_rate[gi] < 0.0) & (rate > 0.0)
-    reach = closest.reaching(run.row_now[gi], run.row_rate[gi], row_rate, theta_end * h,
+    rows_start = run.row_now[gi]
+    reach = closest.reaching(rows_start, run.row_rate[gi], row_rate, theta_end * h,
                              np.minimum(cl_start, run.cl_now[gi]), cm.starts) & ~search
     run.cl_rate[gi], run.row_now[gi], run.row_rate[gi] = rate, rows_now, row_rate
     if not (search | reach).any():
@@ -596,7 +597,7 @@ def _between(run: _Run, gi: np.ndarray, step: tuple, theta_end: np.ndarray, cl_s
         return clearance.rows(kinematics(y), cm, p.take(rows))
 
     tol = (events.ROOT_ATOL + events.ROOT_RTOL * np.abs(t0)) / h
-    best, where = closest.between(at, cl_start, run.cl_now[gi], theta_end, search | reach, tol, cm.starts, reach)
+    best, where = closest.between(at, rows_start, rows_now, theta_end, search | reach, tol, cm.starts, reach)
     better = best < run.cl_min[gi] - clearance.MIN_TIME_TIE
     run.cl_time[gi] = np.where(better, (t0 + where.T * h).T, run.cl_time[gi])
     run.cl_min[gi] = np.minimum(run.cl_min[gi], best)

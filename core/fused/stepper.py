@@ -643,7 +643,7 @@ def one(b, p, st, out, w, m, A, E, Y, fired, sign0, live, cl, C, CR, g, Q, hist)
         if between:
             clearance_rate(y, k, p, st, w, cl, yd, clt, rate1, row1, row_rate1, moved)
             fused_between(t0, y_start, h, k_start, S, k_end, (t - t0) / h, (ROOT_ATOL + ROOT_RTOL * abs(t0)) / h,
-                          p, st, w, yd, clt, g, cl_start, cl, rate0, rate1, row0, row_rate0, row_rate1,
+                          p, st, w, yd, clt, g, cl_start, cl, rate0, rate1, row0, row1, row_rate0, row_rate1,
                           tally[4], tally[5])
             _copy(rate0, rate1)
             _copy(row0, row1)

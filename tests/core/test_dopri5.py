@@ -289,9 +289,8 @@ def test_each_nearest_row_is_searched_on_its_own():
     is found, to the flatness of a minimum in time and 5 times that in value (its steeper slope)."""
     one = np.ones(1)
     least = lambda th: two_rows(th).min(axis=1)                                           # noqa: E731
-    cl0, cl1 = least(0 * one)[:, None], least(one)[:, None]
-    best, where = closest.between(lambda rows, th: two_rows(th), cl0, cl1, one, np.ones((1, 1), bool),
-                                  1e-12 * one, np.array([0]))
+    best, where = closest.between(lambda rows, th: two_rows(th), two_rows(0 * one), two_rows(one), one,
+                                  np.ones((1, 1), bool), 1e-12 * one, np.array([0]))
     assert where[0, 0] == pytest.approx(0.203, abs=2.0 * closest.FLAT)
     assert best[0, 0] == pytest.approx(0.1997, abs=10.0 * closest.FLAT)
     # the premise: the least searched as one function from the same bracket stops at 0.2
