@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import hmac
 import json
-from typing import Annotated
+from dataclasses import dataclass
+from typing import Annotated, Any
 
+import yaml
 from fastapi import Depends, Request
 
+from scenario import yamldoc
+from scenario.problems import Problem, ScenarioError
 from service.runner import Runner
 from service.settings import Settings
 from service.store import Store
@@ -86,3 +90,49 @@ async def _answer(send, status: int, detail: str, extra: list | None = None) -> 
                 "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
                             *(extra or [])]})
     await send({"type": "http.response.body", "body": body})
+
+
+# a scenario arrives as JSON or as YAML, read as the CLI reads a file (scenario.yamldoc)
+YAML_TYPES = frozenset({"application/yaml", "application/x-yaml", "text/yaml", "text/x-yaml"})
+SCENARIO_BODY = {"requestBody": {"required": True, "description": "a scenario document, as JSON or YAML", "content": {
+    "application/json": {"schema": {"type": "object", "description": "a scenario document"}},
+    "application/yaml": {"schema": {"type": "string", "description": "a scenario document in YAML"}}}}}
+
+
+@dataclass(frozen=True)
+class Document:
+    """A request's scenario document and, for YAML, the line of each field (``scenario.yamldoc``)."""
+
+    doc: Any
+    lines: dict[str, int]
+
+
+async def document(request: Request) -> Document:
+    """The body as a document: YAML for a YAML content type, else JSON; 422 naming ``body`` when
+    it is neither (the size limit was applied by :class:`Gate` before)."""
+    raw = await request.body()
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    what = "a YAML" if kind in YAML_TYPES else "a JSON"
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError([Problem("body", f"the body is not {what} document (not UTF-8 text)")]) from None
+    lines: dict[str, int] = {}
+    if kind in YAML_TYPES:
+        try:
+            doc = yamldoc.load(text, request.app.state.settings.max_request_bytes, lines)
+        except yamldoc.DocumentTooLarge as exc:
+            raise ScenarioError([Problem("body", str(exc))]) from None
+        except (yaml.YAMLError, RecursionError) as exc:
+            raise ScenarioError([Problem("body", f"the body is not {what} document: {exc}")]) from None
+    else:
+        try:
+            doc = json.loads(text)
+        except (ValueError, RecursionError):
+            raise ScenarioError([Problem("body", "the body is not a JSON document")]) from None
+    if not isinstance(doc, dict):
+        raise ScenarioError([Problem("body", "must be a scenario document (a mapping of its sections)")])
+    return Document(doc, lines)
+
+
+DocumentDep = Annotated[Document, Depends(document)]

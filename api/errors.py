@@ -50,7 +50,8 @@ def allowed(request: Request) -> list[str]:
 def install(app: FastAPI) -> None:
     @app.exception_handler(ScenarioError)
     async def _scenario(_: Request, exc: ScenarioError):
-        return _json(422, "invalid scenario", [{"field": p.path, "message": p.message} for p in exc.problems])
+        return _json(422, "invalid scenario", [{"field": p.path, "message": p.message, **({"line": p.line} if p.line else {})}
+                                               for p in exc.problems])
 
     @app.exception_handler(RequestValidationError)
     async def _request(_: Request, exc: RequestValidationError):

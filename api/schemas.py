@@ -45,6 +45,7 @@ class CampaignPage(BaseModel):
 class ProblemOut(BaseModel):
     field: str
     message: str
+    line: int | None = None          # the line of the field in a YAML body
 
 
 class ErrorOut(BaseModel):

@@ -204,13 +204,6 @@ def _event(row: dict) -> dict[str, Any]:
     return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high", "method", "levels")}
 
 
-def fmt(v) -> str:
-    """How headline numbers are written (4 significant digits, n/a for missing)."""
-    if v is None or (isinstance(v, float) and v != v):
-        return "n/a"
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
-
-
 def headline(sc: Scenario, out: Path) -> dict[str, Any]:
     """The figures a user asks first, read from the finished tables."""
     summ = pq.read_table(out / "summary.parquet").to_pylist()
@@ -234,6 +227,8 @@ def headline(sc: Scenario, out: Path) -> dict[str, Any]:
     return {
         "samples": n_total,
         "failed": int(cmin.get("n_failed", 0) or 0),
+        "clearance_pairs": len(sc.clearance),
+        "min_clearance": sc.criteria.min_clearance,
         "recontact": _event(probs.get("recontact", {})),
         "clearance_min": {"p0_135": cmin.get("p0_135"), "p50": cmin.get("p50"), "min": cmin.get("min")},
         "joint_loads_3sigma": loads,

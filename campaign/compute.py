@@ -111,11 +111,12 @@ class Watch:
     should_stop: Callable[[], bool] | None = None
     on_chunk: Callable[[int, int, int, int], None] | None = None
 
-    def counted(self, start: int, stop: int, samples: pa.Table) -> _Tally:
+    def counted(self, start: int, stop: int, samples: pa.Table, found: bool = False) -> _Tally:
         t = _tally(samples, self.plan.scenario.criteria.min_clearance)
         if self.on_chunk:
             self.on_chunk(start, stop, t.n_ok, t.failed)
         self.progress.done += t.n_ok + t.failed
+        self.progress.found += (t.n_ok + t.failed) if found else 0
         self.progress.failed += t.failed
         return t
 
@@ -138,7 +139,7 @@ def compute(plan: Plan, folder: Path, spans: list[tuple[int, int]], watch: Watch
     for a, b in spans:
         fi, fs = chunk_files(folder, a, b)
         if parquet.intact(fi) and parquet.intact(fs):       # else missing or damaged: computed again
-            tallies[a] = watch.counted(a, b, pq.read_table(fs, columns=["status", "clearance_min"]))
+            tallies[a] = watch.counted(a, b, pq.read_table(fs, columns=["status", "clearance_min"]), found=True)
         else:
             todo.append((a, b))
     watch.report()

@@ -108,7 +108,7 @@ def _chains(plan: Plan, folder: Path, tasks: list[ChainTask], watch: Watch) -> t
     for t in tasks:
         if all(parquet.intact(p) for p in (*chunk_files(folder, t.first, t.stop), states_file(folder, t.first, t.stop))):
             watch.counted(t.first, t.stop, pq.read_table(chunk_files(folder, t.first, t.stop)[1],
-                                                         columns=["status", "clearance_min"]))
+                                                         columns=["status", "clearance_min"]), found=True)
         else:
             todo.append(t)
     watch.report()

@@ -13,10 +13,12 @@ class Progress:
     total: int
     done: int = 0
     failed: int = 0
+    found: int = 0                     # of ``done``: samples found on disk (a resumed campaign)
     started: float = field(default_factory=time.monotonic)
     level: int | None = None           # subset simulation: the level being sampled
     threshold: float | None = None     # and the clearance_min its samples stay below (m)
 
     @property
     def rate(self) -> float:
-        return self.done / max(time.monotonic() - self.started, 1e-9)
+        """Samples per second computed since ``started`` (those found on disk not counted)."""
+        return (self.done - self.found) / max(time.monotonic() - self.started, 1e-9)

@@ -23,7 +23,8 @@ import pyarrow.parquet as pq
 from matplotlib.figure import Figure  # the object API renders with Agg; no pyplot, no global backend
 
 from campaign import figures
-from campaign.assemble import fmt, headline
+from campaign.assemble import headline
+from campaign.formatting import fmt
 from scenario.schema import Scenario
 from scenario.validation import validate
 

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
-from scenario.problems import ScenarioError
+from core import __version__ as VERSION
+from jettison import headline
+from scenario.problems import ScenarioError, Unreadable
 
 # commands import what they need when they run: `jettison --help` and the client commands stay
 # light (no engine, no dask: tests/test_layers.py)
@@ -15,16 +18,16 @@ from scenario.problems import ScenarioError
 USAGE_ERROR = 2
 
 
-def load(path: str):
-    """The scenario at ``path`` within the limits the service would apply (``JETTISON_MAX_*``)."""
+def load(path: str, samples: int | None = None, seed: int | None = None):
+    """The scenario at ``path`` (its sample count and seed replaced where given) within the limits
+    the service would apply (``JETTISON_MAX_*``)."""
     from scenario.validation import load as load_scenario
     from service.settings import Settings
-    return load_scenario(path, **Settings().limits())
+    return load_scenario(path, samples=samples, seed=seed, **Settings().limits())
 
 
-def fmt(v) -> str:
-    from campaign.assemble import fmt as format_number
-    return format_number(v)
+def plural(n: int, word: str, words: str | None = None) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {words or word + 's'}"
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -36,8 +39,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
         print("jettison validate: give a SCENARIO or --schema", file=sys.stderr)
         return USAGE_ERROR
     sc = load(args.scenario)
-    print(f"{args.scenario}: valid scenario {sc.name!r}: {len(sc.bodies)} bodies, {len(sc.joints)} joints,"
-          f" {len(sc.forces)} force elements, {len(sc.clearance)} clearance pairs")
+    print(f"{args.scenario}: valid scenario {sc.name!r}: {plural(len(sc.bodies), 'body', 'bodies')},"
+          f" {plural(len(sc.joints), 'joint')}, {plural(len(sc.forces), 'force element')},"
+          f" {plural(len(sc.clearance), 'clearance pair')}")
     return 0
 
 
@@ -153,7 +157,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from workers.cluster import Executor, early
 
-    sc = with_sampling(load(args.scenario), args.samples, args.seed)
+    sc = load(args.scenario, args.samples, args.seed)
     if args.ci_width is not None and sc.sampling.method == "subset":
         print("jettison run: --ci-width stops a Monte-Carlo campaign early; subset simulation runs its levels to the"
               " criterion", file=sys.stderr)
@@ -161,50 +165,46 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out or f"out/{sc.name}")
     from service.settings import Settings
     settings = Settings()
-    with early(args.scheduler, args.workers, settings.dask_tls) as client:
+    if not (args.scheduler or os.environ.get("JETTISON_SCHEDULER")):
+        warm()               # the local workers then load it from the cache in a second
+    out.mkdir(parents=True, exist_ok=True)
+    log_file = out / "jettison.log"
+    with early(args.scheduler, args.workers, settings.dask_tls, log_file=log_file) as client:
         # imported, and the campaign planned, while the workers start
         from campaign import driver
         from campaign.folder import tables_of
         from jettison.progress import Bar
         head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size, chunk_memory=settings.chunk_memory,
                           ci_width=args.ci_width, on_progress=Bar())
-    print(headline_text(sc, head))
+    print(headline.text(sc.name, head))
     print(f"wrote {', '.join(t + '.parquet' for t in tables_of(sc.model_dump()))} in {out}")
+    if log_file.exists() and log_file.stat().st_size:
+        print(f"dask's messages of the run (recovered faults included) are in {log_file}")
     return 0
 
 
-def with_sampling(sc, samples: int | None, seed: int | None):
-    """``sc`` with the sample count and seed of the command line, validated again."""
-    from scenario.validation import validate
-    update = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
-    if not update:
-        return sc
-    doc = sc.model_dump(mode="json", exclude_none=True)
-    doc["sampling"].update(update)
-    from service.settings import Settings
-    return validate(doc, **Settings().limits())
+COMPILING = "compiling the simulation kernel (once per installation: about a minute on 2 free cores)"
 
 
-def headline_text(sc, head: dict) -> str:
-    """The closing table of ``jettison run``."""
-    r = head["recontact"]
-    c = head["clearance_min"]
-    lines = [f"campaign {sc.name!r}: {head['samples']} samples, {head['failed']} failed",
-             f"  P(recontact < {sc.criteria.min_clearance:g} m)  {fmt(r['p'])}  ("
-             + (f"subset simulation: {r['n']} simulations, {r['levels']} levels" if r.get("method") == "subset"
-                else f"{r['k']}/{r['n']}")
-             + f"), 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]",
-             f"  clearance_min  p0.135 {fmt(c['p0_135'])} m   p50 {fmt(c['p50'])} m   min {fmt(c['min'])} m"]
-    for joint, loads in head["joint_loads_3sigma"].items():
-        lines.append(f"  3-sigma (p99.865) {joint}: force {fmt(loads.get('joint_force_p99_865'))} N,"
-                     f" moment {fmt(loads.get('joint_moment_p99_865'))} N m")
-    if head["sensitivity"]:
-        lines.append("  clearance_min is most sensitive to: " + ", ".join(
-            f"{s['input']} ({s['spearman']:+.2f})" for s in head["sensitivity"][:3]))
-    if head.get("sobol"):
-        lines.append("  clearance_min variance (Sobol' total ST / first-order S1): " + ", ".join(
-            f"{s['input']} {s['ST']:.2f} / {s['S1']:.2f}" for s in head["sobol"][:3]))
-    return "\n".join(lines)
+def warm(force: bool = False) -> bool:
+    """Compile the kernel into its cache unless it is there (``force``: load it anyway); True
+    when this call compiled it. Said on the terminal, with the seconds it takes."""
+    from core.fused.cache import compiled
+    if compiled() and not force:
+        return False
+    fresh = not compiled()
+    from campaign.chunk import warm_up
+    from jettison.progress import spinner
+    with spinner(COMPILING if fresh else "loading the compiled simulation kernel"):
+        warm_up()
+    return fresh
+
+
+def cmd_warmup(args: argparse.Namespace) -> int:
+    from core.fused.cache import cache_dir
+    fresh = warm(force=True)
+    print(f"simulation kernel {'compiled' if fresh else 'already compiled'}; cached in {cache_dir()}")
+    return 0
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -212,8 +212,24 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from api.app import create_app
     from service.settings import Settings
-    uvicorn.run(create_app(Settings()), host=args.host, port=args.port, log_level="warning")
+    settings = Settings()
+    for line in serve_banner(settings, args.host, args.port):
+        print(line, file=sys.stderr, flush=True)
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
     return 0
+
+
+def serve_banner(settings, host: str, port: int) -> list[str]:
+    """What ``serve`` says as it starts: where it listens, keeps its data, runs, and who may call it."""
+    where = f"[{host}]" if ":" in host else host
+    cluster = (f"the dask scheduler at {settings.scheduler}" if settings.scheduler else
+               f"a local dask cluster of {settings.workers or os.cpu_count() or 1} worker processes on 127.0.0.1")
+    token = ("set (JETTISON_API_TOKEN): every route but /healthz, /docs and /openapi.json needs it"
+             if settings.api_token else "not set: anyone who reaches the port can submit and delete campaigns")
+    return [f"jettison serve {VERSION}: http://{where}:{port} (API docs at /docs)",
+            f"  data folder  {Path(settings.data_dir).resolve()} (jettison.sqlite, campaigns/)",
+            f"  workers      {cluster}",
+            f"  token        {token}"]
 
 
 def _client(args: argparse.Namespace):
@@ -231,7 +247,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
     from scenario.validation import load_document
     doc = load_document(args.scenario)
     with _client(args) as client:
-        acc = client.submit(doc, args.idempotency_key)
+        acc = client.submit(doc, args.idempotency_key, samples=args.samples, seed=args.seed)
         print(f"campaign {acc['id']} {acc['status']}: {client.server}{acc['links']['self']}")
         return _watch(client, acc["id"]) if args.wait else 0
 
@@ -250,10 +266,10 @@ def cmd_status(args: argparse.Namespace) -> int:
             return _watch(client, args.id)
         st = client.status(args.id)
     p = st["progress"]
-    print(f"campaign {st['id']} {st['name']!r}: {st['status']}, {p['done']}/{p['total']} samples, {p['failed']} failed")
+    print(f"campaign {st['id']} {st['name']!r}: {st['status']}, {p['done']}/{p['total']} samples, {p['failed']} failed"
+          + (f": {st['error']}" if st.get("error") else ""))
     if st.get("headline"):
-        r = st["headline"]["recontact"]
-        print(f"  P(recontact) {fmt(r['p'])}, 95% CI [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]")
+        print(headline.text(st["name"], st["headline"]))
     return 0
 
 
@@ -273,6 +289,12 @@ def cmd_cancel(args: argparse.Namespace) -> int:
 
 def cmd_examples(args: argparse.Namespace) -> int:
     from jettison import examples
+    if args.list:
+        names = examples.names()
+        width = max(len(n) for n in names)
+        for name in names:
+            print(f"{name:<{width}}  {examples.summary(name)}")
+        return 0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     for name in examples.files():
@@ -290,6 +312,7 @@ def positive(text: str) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jettison", description="Monte-Carlo stage-separation analysis")
+    p.add_argument("--version", action="version", version=f"jettison {VERSION}")
     sub = p.add_subparsers(dest="command", required=True)
     v = sub.add_parser("validate", help="check a scenario and list every problem")
     v.add_argument("scenario", nargs="?")
@@ -334,6 +357,8 @@ def parser() -> argparse.ArgumentParser:
     sb = sub.add_parser("submit", help="queue a campaign on a server")
     sb.add_argument("scenario")
     sb.add_argument("--server", help=server_help)
+    sb.add_argument("-n", "--samples", type=int, help="sample count (default: the scenario's sampling.samples)")
+    sb.add_argument("--seed", type=int, help="seed (default: the scenario's sampling.seed)")
     sb.add_argument("--wait", action="store_true", help="watch it to the end (exit 1 unless it succeeds)")
     sb.add_argument("--idempotency-key", help="resubmitting with the same key returns the same campaign")
     sb.set_defaults(fn=cmd_submit)
@@ -347,12 +372,15 @@ def parser() -> argparse.ArgumentParser:
 
     with_id("status", cmd_status, "a campaign's status and progress").add_argument(
         "--watch", action="store_true", help="a progress bar until it finishes")
-    with_id("download", cmd_download, "download a finished campaign's tables").add_argument(
+    with_id("download", cmd_download, "download a finished campaign's tables and its report.html").add_argument(
         "--out", help="directory (default out/<id>)")
     with_id("cancel", cmd_cancel, "cancel a campaign")
-    e = sub.add_parser("examples", help="write the bundled example scenarios")
+    e = sub.add_parser("examples", help="write the bundled example scenarios (--list: name them)")
     e.add_argument("--out", default="examples")
+    e.add_argument("--list", action="store_true", help="list them with a line each, write nothing")
     e.set_defaults(fn=cmd_examples)
+    w = sub.add_parser("warmup", help="compile the simulation kernel into its cache now (once per installation)")
+    w.set_defaults(fn=cmd_warmup)
     return p
 
 
@@ -360,6 +388,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.fn(args)
+    except Unreadable as exc:
+        print(f"jettison {args.command}: {exc}", file=sys.stderr)
+        return USAGE_ERROR
     except ScenarioError as exc:
         print(f"{getattr(args, 'scenario', '')}: {exc}", file=sys.stderr)
         return USAGE_ERROR

@@ -6,21 +6,24 @@ unique names, references that resolve, supported clearance pairs, the step and s
 
 from __future__ import annotations
 
+import difflib
 import json
+import types
+import typing
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from core import misalignment
 from core.propellant import dry_part
 from scenario import yamldoc
 from scenario.limits import Limits, size_problems
 from scenario.paths import path_problems
-from scenario.problems import Problem, ScenarioError
+from scenario.problems import Problem, ScenarioError, Unreadable, located
 from scenario.schema import Bushing, Scenario, StartAfter, Thruster, check_inertia, inertia_matrix
 
 MAX_STEPS = 1_000_000
@@ -52,9 +55,70 @@ def _from_pydantic(exc: ValidationError) -> list[Problem]:
         if sep and head.replace("_", "").replace(".", "").isalnum() and " " not in head:
             path, msg = (f"{path}.{head}" if path else head), rest
         if err["type"] == "extra_forbidden":
-            msg = "unknown field"
+            msg = "unknown field" + _nearest(str(err["loc"][-1]), fields_at(err["loc"][:-1]))
+        elif err["type"] != "missing" and _shown(err.get("input")):
+            msg += f" (got {_shown(err.get('input'))})"
         problems.append(Problem(path, msg))
     return problems
+
+
+def _shown(value: Any, width: int = 60) -> str:
+    """A value given, as a message quotes it: scalars and short lists, never a whole section."""
+    if isinstance(value, dict) or value is None:
+        return ""
+    text = json.dumps(value) if isinstance(value, (bool, int, float, str, list)) else repr(value)
+    return text if len(text) <= width else ""
+
+
+def _nearest(name: str, allowed: list[str]) -> str:
+    close = difflib.get_close_matches(name, allowed, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else (f" (allowed: {', '.join(allowed)})" if allowed else "")
+
+
+def fields_at(loc: Iterable[Any]) -> list[str]:
+    """The field names of the model that pydantic's error location ``loc`` points into (union
+    members are chosen by the tag or class name the location carries)."""
+    kinds: list[Any] = [Scenario]
+    for part in loc:
+        nxt: list[Any] = []
+        for tp in kinds:
+            nxt += _below(tp, part)
+        kinds = nxt
+        if not kinds:
+            return []
+    return sorted({f for tp in kinds for f in tp.model_fields} if all(_is_model(t) for t in kinds) else set())
+
+
+def _is_model(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, BaseModel)
+
+
+def _flat(tp: Any) -> list[Any]:
+    """A type's alternatives, Annotated and Optional taken apart."""
+    if typing.get_origin(tp) is typing.Annotated:
+        return _flat(typing.get_args(tp)[0])
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return [t for a in typing.get_args(tp) for t in _flat(a)]
+    return [] if tp is type(None) else [tp]
+
+
+def _below(tp: Any, part: Any) -> list[Any]:
+    out = []
+    for t in _flat(tp):
+        origin = typing.get_origin(t)
+        if isinstance(part, int) and origin is list:
+            out += _flat(typing.get_args(t)[0])
+        elif _is_model(t) and part in t.model_fields:
+            out += _flat(t.model_fields[part].annotation)
+        elif _is_model(t) and (part == t.__name__ or any(
+                typing.get_origin(f.annotation) is typing.Literal and part in typing.get_args(f.annotation)
+                for f in t.model_fields.values())):
+            out.append(t)           # a union's tag: this member
+        elif origin is dict and isinstance(part, str):
+            out += _flat(typing.get_args(t)[1])
+    # a tag selects among the union's members; a field name among the fields of one
+    tagged = [t for t in out if _is_model(t) and t in _flat(tp)]
+    return tagged or out
 
 
 def semantic_problems(sc: Scenario, max_steps: int = MAX_STEPS,
@@ -222,30 +286,48 @@ def validate(doc: Any, max_steps: int = MAX_STEPS, max_samples: int = MAX_SAMPLE
     try:
         sc = Scenario.model_validate(doc)
     except ValidationError as exc:
-        raise ScenarioError(_from_pydantic(exc)) from None
+        raise ScenarioError(located(_from_pydantic(exc), doc)) from None
     problems = semantic_problems(sc, max_steps, max_samples)
     if not problems:
         problems = path_problems(sc)   # dispersion targets resolve against a sound scenario
     if not problems:
         problems = size_problems(sc, Limits(max_steps, max_samples, **sizes))
     if problems:
-        raise ScenarioError(problems)
+        raise ScenarioError(located(problems, doc))
     return sc
+
+
+def validate_located(doc: Any, lines: dict[str, int], **limits: float) -> Scenario:
+    """:func:`validate`, the problems given the lines of the document's fields (``scenario.yamldoc``)."""
+    try:
+        return validate(doc, **limits)
+    except ScenarioError as exc:
+        raise type(exc)(located(exc.problems, doc, lines)) from None
+
+
+def with_sampling(doc: Any, samples: int | None = None, seed: int | None = None) -> Any:
+    """``doc`` with ``sampling.samples`` and ``sampling.seed`` replaced where given (a copy)."""
+    update = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
+    if not update or not isinstance(doc, dict):
+        return doc
+    sampling = doc.get("sampling")
+    return {**doc, "sampling": {**(sampling if isinstance(sampling, dict) else {}), **update}}
 
 
 MAX_DOCUMENT_BYTES = 4_000_000     # as the service's default request limit
 
 
-def load_document(path: str | Path, max_bytes: int = MAX_DOCUMENT_BYTES) -> Any:
-    """Parse a YAML or JSON scenario file, its aero table files inlined."""
+def load_document(path: str | Path, max_bytes: int = MAX_DOCUMENT_BYTES, lines: dict[str, int] | None = None) -> Any:
+    """Parse a YAML or JSON scenario file, its aero table files inlined; ``lines`` (YAML), when
+    given, receives the line of every field by its path."""
     try:
         text = Path(path).read_text()
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([Problem("", f"cannot read {path}: {getattr(exc, 'strerror', None) or 'not text'}")]) from None
+        raise Unreadable(path, getattr(exc, "strerror", None) or "not a text file") from None
     if len(text) > max_bytes:
         raise ScenarioError([Problem("", f"{path} is over the size limit of {max_bytes} bytes")])
     try:
-        doc = json.loads(text) if str(path).endswith(".json") else yamldoc.load(text, max_bytes)
+        doc = json.loads(text) if str(path).endswith(".json") else yamldoc.load(text, max_bytes, lines)
     except yamldoc.DocumentTooLarge as exc:
         raise ScenarioError([Problem("", f"cannot read {path}: {exc}")]) from None
     except (yaml.YAMLError, json.JSONDecodeError, RecursionError) as exc:
@@ -254,5 +336,12 @@ def load_document(path: str | Path, max_bytes: int = MAX_DOCUMENT_BYTES) -> Any:
     return inline(doc, Path(path).resolve().parent)
 
 
-def load(path: str | Path, **limits: int) -> Scenario:
-    return validate(load_document(path), **limits)
+def load(path: str | Path, samples: int | None = None, seed: int | None = None, **limits: float) -> Scenario:
+    """The validated scenario of a YAML or JSON file, its sample count and seed replaced where
+    given; a problem names its field, the names of the items on its path and its line in the file."""
+    lines: dict[str, int] = {}
+    doc = load_document(path, lines=lines)
+    for key, value in (("samples", samples), ("seed", seed)):
+        if value is not None:
+            lines[f"sampling.{key}"] = 0       # given on the command line: no line of the file to point to
+    return validate_located(with_sampling(doc, samples, seed), lines, **limits)

@@ -29,8 +29,13 @@ class DocumentTooLarge(ValueError):
     """The document expands beyond the size limit or nests too deep."""
 
 
-def load(text: str, max_bytes: int) -> object:
-    """The document of ``text``, or :class:`DocumentTooLarge` / ``yaml.YAMLError``."""
+MAX_LINES = 100_000     # paths whose line is kept: a document's first ones, enough for any message
+
+
+def load(text: str, max_bytes: int, lines: dict[str, int] | None = None) -> object:
+    """The document of ``text``, or :class:`DocumentTooLarge` / ``yaml.YAMLError``; ``lines``, when
+    given, is filled with the line (1-based) of every field and list item by its path
+    (``bodies[1].mass``), for messages that point into the file."""
     loader = _Loader(text)
     try:
         node = loader.get_single_node()
@@ -40,9 +45,32 @@ def load(text: str, max_bytes: int) -> object:
         if size > max_bytes:
             raise DocumentTooLarge(f"the document expands to more than {max_bytes} bytes (its aliases repeat"
                                    " what they name)")
+        if lines is not None:
+            _lines(node, "", lines)
         return loader.construct_document(node)
     finally:
         loader.dispose()
+
+
+def _lines(node: yaml.Node, path: str, out: dict[str, int]) -> None:
+    """The line of each key and item below ``node`` into ``out`` (a shared alias once, at its first place)."""
+    stack = [(node, path)]
+    seen: set[int] = set()
+    while stack and len(out) < MAX_LINES:
+        node, path = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.SequenceNode):
+            for i, child in enumerate(node.value):
+                out.setdefault(f"{path}[{i}]", child.start_mark.line + 1)
+                stack.append((child, f"{path}[{i}]"))
+        elif isinstance(node, yaml.MappingNode):
+            for key, child in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    at = f"{path}.{key.value}" if path else str(key.value)
+                    out.setdefault(at, key.start_mark.line + 1)
+                    stack.append((child, at))
 
 
 def _expanded(root: yaml.Node, max_bytes: int) -> int:

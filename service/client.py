@@ -50,9 +50,12 @@ class Client:
             raise ServiceError(f"{r.request.method} {r.request.url.path}: {r.status_code} {detail}")
         return r
 
-    def submit(self, doc: dict[str, Any], idempotency_key: str | None = None) -> dict[str, Any]:
+    def submit(self, doc: dict[str, Any], idempotency_key: str | None = None, samples: int | None = None,
+               seed: int | None = None) -> dict[str, Any]:
+        """Queue ``doc``; ``samples`` and ``seed`` override its ``sampling`` (query parameters)."""
         headers = {"Idempotency-Key": idempotency_key} if idempotency_key else {}
-        return self._check(self.http.post("/campaigns", json=doc, headers=headers)).json()
+        query = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
+        return self._check(self.http.post("/campaigns", json=doc, headers=headers, params=query)).json()
 
     def status(self, cid: str) -> dict[str, Any]:
         return self._check(self.http.get(f"/campaigns/{cid}")).json()
@@ -69,17 +72,21 @@ class Client:
                 return st
             time.sleep(every)
 
-    def download(self, cid: str, out: str | Path, tables: tuple[str, ...] = TABLES + OPTIONAL_TABLES) -> list[Path]:
-        """Stream each table to ``out/<table>.parquet`` (temporary name, then rename); an optional
-        table the campaign does not hold (404) is skipped."""
+    def download(self, cid: str, out: str | Path, tables: tuple[str, ...] = TABLES + OPTIONAL_TABLES,
+                 report: bool = True) -> list[Path]:
+        """Stream each table to ``out/<table>.parquet`` (temporary name, then rename), then the
+        campaign's ``report.html`` (drawn by the server on first request); an optional table the
+        campaign does not hold (404) is skipped."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         written = []
-        for t in tables:
-            target = out / f"{t}.parquet"
+        names = [f"{t}.parquet" for t in tables] + (["report.html"] if report else [])
+        optional = {f"{t}.parquet" for t in OPTIONAL_TABLES}
+        for name in names:
+            target = out / name
             tmp = target.with_name(f".{target.name}.part")
-            with self.http.stream("GET", f"/campaigns/{cid}/{t}.parquet") as r:
-                if r.status_code == 404 and t in OPTIONAL_TABLES:
+            with self.http.stream("GET", f"/campaigns/{cid}/{name}") as r:
+                if r.status_code == 404 and name in optional:
                     r.read()
                     continue
                 if r.status_code >= 400:

@@ -38,7 +38,8 @@ QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.in
 
 @contextmanager
 def connect(scheduler: str | None = None, n_workers: int | None = None,
-            tls: tuple[str | Path, str | Path, str | Path] | None = None) -> Iterator[Client]:
+            tls: tuple[str | Path, str | Path, str | Path] | None = None,
+            log_file: Path | None = None) -> Iterator[Client]:
     """A client of ``scheduler`` (or ``$JETTISON_SCHEDULER``), else of an in-process local cluster.
 
     The local cluster runs one single-threaded worker process per core (the core holds the GIL
@@ -47,8 +48,36 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
     scheduler reachable from elsewhere would be code execution without the API's token. An
     external cluster is reached with mutual TLS when ``tls`` names the CA, certificate and key
     files (``JETTISON_DASK_TLS_*``); its scheduler must then listen on ``tls://``.
+
+    ``log_file``: dask's messages (a heartbeat that failed and recovered, a worker restarted) go
+    to that file instead of the terminal, from this process and from the local workers.
     """
     address = scheduler or os.environ.get(SCHEDULER_ENV)
+    with _logging_to(log_file) as quiet:
+        yield from _connected(address, n_workers, tls, quiet)
+
+
+@contextmanager
+def _logging_to(log_file: Path | None) -> Iterator[int]:
+    """dask's messages to ``log_file`` for the block (and the level its terminal output is cut to)."""
+    if log_file is None:
+        yield logging.ERROR
+        return
+    path = Path(log_file).resolve()
+    saved = os.environ.get(preload.LOG_ENV)
+    os.environ[preload.LOG_ENV] = str(path)           # the local workers, started in the block, inherit it
+    handler = preload.log_to(path)
+    try:
+        yield logging.CRITICAL + 1
+    finally:
+        logging.getLogger("distributed").removeHandler(handler)
+        if saved is None:
+            os.environ.pop(preload.LOG_ENV, None)
+        else:
+            os.environ[preload.LOG_ENV] = saved
+
+
+def _connected(address: str | None, n_workers: int | None, tls, quiet: int) -> Iterator[Client]:
     if address:
         security = None if tls is None else Security(
             tls_ca_file=str(tls[0]), tls_client_cert=str(tls[1]), tls_client_key=str(tls[2]), require_encryption=True)
@@ -59,14 +88,15 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
     n = n_workers or os.cpu_count() or 1
     with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                               dashboard_address="127.0.0.1:0", preload=[preload.__name__],
-                                              silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                                              silence_logs=quiet) as cluster, Client(cluster) as client:
         client.register_plugin(Warm())
         yield client
 
 
 @contextmanager
 def early(scheduler: str | None = None, n_workers: int | None = None,
-          tls: tuple[str | Path, str | Path, str | Path] | None = None) -> Iterator[Callable[[], Client]]:
+          tls: tuple[str | Path, str | Path, str | Path] | None = None,
+          log_file: Path | None = None) -> Iterator[Callable[[], Client]]:
     """:func:`connect` begun in a thread, so that the caller's own start (its imports, its plan)
     runs while the workers start; yields a function that waits for the client and returns it (or
     raises what connecting raised). The cluster closes when the block ends, in that thread."""
@@ -75,7 +105,7 @@ def early(scheduler: str | None = None, n_workers: int | None = None,
 
     def hold() -> None:
         try:
-            with connect(scheduler, n_workers, tls) as client:
+            with connect(scheduler, n_workers, tls, log_file) as client:
                 ready.set_result(client)
                 done.wait()
         except BaseException as error:     # noqa: BLE001 - handed to the caller's thread

@@ -12,8 +12,12 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import os
 import threading
+from pathlib import Path
 from typing import Any
+
+LOG_ENV = "JETTISON_LOG_FILE"     # set by a command that sends dask's messages to a file, for its workers too
 
 # glibc's mallopt parameters, and the values set on workers
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
@@ -52,8 +56,39 @@ def prepare() -> bool:
             return False
         _started = True
     keep_freed_memory()
+    if os.environ.get(LOG_ENV):
+        log_to(Path(os.environ[LOG_ENV]))
     threading.Thread(target=_quietly_warm, name="jettison-warm-up", daemon=True).start()
     return True
+
+
+class FileLog(logging.Handler):
+    """Appends records to a file, one line each with the process id. Not a ``StreamHandler``: dask's
+    ``silence_logs`` turns every stream handler of its logger down, and this one must stay."""
+
+    def __init__(self, path: Path, level: int = logging.WARNING):
+        super().__init__(level)
+        self.path = path
+        self.setFormatter(logging.Formatter(f"%(asctime)s pid {os.getpid()} %(name)s %(levelname)s: %(message)s"))
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            with open(self.path, "a") as f:
+                f.write(self.format(record) + "\n")
+        except OSError:
+            pass         # a log that cannot be written must not fail the run
+
+
+def log_to(path: Path, logger: str = "distributed") -> FileLog:
+    """Send ``logger``'s records (tracebacks included) to ``path`` as well, once per process."""
+    target = logging.getLogger(logger)
+    for h in target.handlers:
+        if isinstance(h, FileLog) and h.path == path:
+            return h
+    handler = FileLog(path)
+    target.addHandler(handler)
+
+    return handler
 
 
 def _quietly_warm() -> None:

@@ -1,17 +1,17 @@
 import re
 import threading
-from typing import Annotated, Any
+from typing import Annotated
 
-from fastapi import APIRouter, Body, Header, Query, Response
+from fastapi import APIRouter, Header, Query, Response
 from fastapi.responses import FileResponse
 
-from api.deps import RunnerDep, SettingsDep, StoreDep
+from api.deps import SCENARIO_BODY, DocumentDep, RunnerDep, SettingsDep, StoreDep
 from api.errors import NotReady
 from api.schemas import Accepted, CampaignOut, CampaignPage, campaign_out, errors, links
 from campaign.columns import scenario_meta
 from campaign.driver import planned
 from campaign.folder import OPTIONAL_TABLES, TABLES
-from scenario.validation import validate
+from scenario.validation import validate_located, with_sampling
 from service.lifecycle import Status
 from service.runner import campaign_dir
 from service.store import NotFound
@@ -27,12 +27,14 @@ def _checked(cid: str) -> str:
     return cid
 
 
-@router.post("", status_code=202, responses=errors(409, 413, 503))
-def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: RunnerDep,
-           doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2); its sampling gives N and the seed"),
+@router.post("", status_code=202, responses=errors(409, 413, 503), openapi_extra=SCENARIO_BODY)
+def submit(response: Response, settings: SettingsDep, store: StoreDep, runner: RunnerDep, body: DocumentDep,
+           samples: Annotated[int | None, Query(ge=1, le=2**53, description="sample count (overrides sampling.samples)")] = None,
+           seed: Annotated[int | None, Query(ge=0, le=2**53, description="seed (overrides sampling.seed)")] = None,
            idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None) -> Accepted:
-    """Queue a campaign; the same ``Idempotency-Key`` with the same body returns the same campaign."""
-    sc = validate(doc, **settings.limits())
+    """Queue a campaign (a scenario as JSON, or as YAML with ``Content-Type: application/yaml``);
+    the same ``Idempotency-Key`` with the same body returns the same campaign."""
+    sc = validate_located(with_sampling(body.doc, samples, seed), body.lines, **settings.limits())
     request = sc.model_dump(mode="json", exclude_none=True)
     sha = scenario_meta(sc, "")["scenario_sha256"]
     c, _ = store.create(sc.name, request, sha, planned(sc), idempotency_key)

@@ -1,20 +1,18 @@
-from typing import Any
+from fastapi import APIRouter
 
-from fastapi import APIRouter, Body
-
-from api.deps import SettingsDep
+from api.deps import SCENARIO_BODY, DocumentDep, SettingsDep
 from api.schemas import ValidationOut, errors
 from scenario.schema import Scenario
-from scenario.validation import validate
+from scenario.validation import validate_located
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"], responses=errors())
 
 
-@router.post("/validate", responses=errors(413))
-def validate_scenario(settings: SettingsDep,
-                      doc: dict[str, Any] = Body(..., description="a scenario document (SPEC 2)")) -> ValidationOut:
-    """Check a scenario document; 422 lists every problem with its field path."""
-    sc = validate(doc, **settings.limits())
+@router.post("/validate", responses=errors(413), openapi_extra=SCENARIO_BODY)
+def validate_scenario(settings: SettingsDep, body: DocumentDep) -> ValidationOut:
+    """Check a scenario document (JSON, or YAML with ``Content-Type: application/yaml``); 422 lists
+    every problem with its field path (and its line, for YAML)."""
+    sc = validate_located(body.doc, body.lines, **settings.limits())
     return ValidationOut(valid=True, name=sc.name, samples=sc.sampling.samples, bodies=len(sc.bodies), joints=len(sc.joints))
 
 

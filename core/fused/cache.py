@@ -75,3 +75,9 @@ def njit(**options: Any) -> Callable[[Callable], Any]:
         with caching_in(_folder()):
             return _njit(**options)(fn)
     return decorate
+
+
+def compiled(folder: Path | None = None) -> bool:
+    """True when the kernel's compiled code is in its cache (``folder``, else ``cache_dir()``):
+    the stepping loop carries every kernel function, so its cached entry stands for all."""
+    return any((folder or cache_dir()).rglob("stepper.run-*.nbc"))

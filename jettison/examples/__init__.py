@@ -17,3 +17,11 @@ def files() -> list[str]:
 
 def path(name: str) -> Path:
     return Path(str(resources.files(__name__).joinpath(name)))
+
+
+def summary(name: str, width: int = 100) -> str:
+    """The first sentence of a bundled scenario's ``description``, at most ``width`` characters."""
+    import yaml
+    text = " ".join(str((yaml.safe_load(path(name).read_text()) or {}).get("description", "")).split())
+    first = text.split(". ")[0].rstrip(".")
+    return first if len(first) <= width else first[:width - 3].rstrip(" ,;:") + "..."

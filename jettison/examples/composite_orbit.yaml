@@ -1,5 +1,6 @@
 name: composite-orbit
 description: >
+  Upper stage and payload joined by a ball joint, tumbling in a circular orbit for 2000 s.
   After the DLR Modelica CFE study, case I: the upper stage and payload of payload_kickoff.yaml
   joined by a ball joint and tumbling in a circular orbit for 2000 s, a test of the constraint
   drift with and without Baumgarte stabilisation (run it again with baumgarte_eta: 2). The

@@ -1,5 +1,6 @@
 name: ground-test
 description: >
+  The LEA vehicle pushed up a rail on a vertical test stand, with its measured histories.
   After the MBDA LEA ground tests: the vehicle of lea_pusher.yaml on its rail, the rail fixed to a
   vertical test stand (the ground) and the pneumatic pusher mounted on the stand, gravity along the
   rig, no aerodynamics. The vehicle is pushed up 0.3 m, leaves the rail and flies up and back.

@@ -1,5 +1,6 @@
 name: launcher-separation
 description: >
+  A VEGA-class upper composite leaving its spent stage under four retro motors.
   After the seed study of a VEGA-class launcher: the upper composite (an AVUM-like liquid upper
   stage with its payload, 2400 kg) leaves the spent third stage (1600 kg, interstage included) on a
   suborbital arc at 180 km. A linear charge cuts the weld at 0.2 s; 20 ms later four retro motors on

@@ -1,5 +1,6 @@
 name: lea-hypersonic
 description: >
+  A scramjet vehicle leaving its interstage at Mach 6, with interaction aerodynamics.
   A LEA-like scramjet vehicle leaving its interstage at Mach 6 and about 30 kPa of dynamic
   pressure (30 km, 1810 m/s, 2 deg of incidence). The weld releases at 50 ms and a pneumatic pusher
   drives the vehicle forward over 0.15 m; the interstage's flare drag pulls it back. The flare's

@@ -1,5 +1,6 @@
 name: lea-pusher
 description: >
+  A vehicle on a hinged rail carriage under a pneumatic pusher; its rail misaligned.
   After the MBDA LEA separation: the vehicle rides forward on a rail carriage (a slider) under
   a pneumatic pusher and is released at 0.3 m of travel; the carriage itself is hinged at its
   tip to the interstage and swings away, released at 30 degrees. No aerodynamics yet: pusher,

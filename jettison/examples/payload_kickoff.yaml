@@ -1,5 +1,6 @@
 name: payload-kickoff
 description: >
+  A 1000 kg payload kicked off a 6000 kg upper stage in orbit by springs.
   After the DLR Modelica CFE study (Acquatella and Reiner), case II: a 6000 kg upper stage and a
   1000 kg payload in a circular orbit of radius 1.1378e7 m at 5918.8 m/s, held by a weld that
   is released at 10 s, pushed apart by a kick-off spring; 20 s in all. The inertias are

@@ -1,5 +1,6 @@
 name: stage-skirt
 description: >
+  An upper stage leaving an interstage skirt under four springs, one weak: the nozzle may hit.
   Upper stage leaving the interstage skirt of a spent first stage under four kick-off springs,
   one of them weaker than the others: the weak spring tips the upper stage off, and the nozzle
   exit swings towards the skirt wall while it is still inside it.

@@ -16,17 +16,22 @@ from jettison.cli import main
 
 def test_validate_ok_and_errors(tmp_path, capsys):
     assert main(["validate", str(examples.path("stage_skirt.yaml"))]) == 0
-    for field, value, message in (("mass", -5, "bodies[0].mass: Input should be greater than 0"),
-                                  ("ghost", None, "joints[0].bodies[1]: unknown body 'ghost'")):
+    # the item's name beside its index, the line in the file (found in the text written), the value given
+    for field, value, message in (("mass", -5, "bodies[0] (lower_stage).mass (line {}): Input should be greater than 0"
+                                                " (got -5)"),
+                                  ("ghost", None, "joints[0] (separation_plane).bodies[1] (line {}): unknown body 'ghost'")):
         doc = yaml.safe_load(examples.path("stage_skirt.yaml").read_text())
         if field == "mass":
             doc["bodies"][0]["mass"] = value
         else:
             doc["joints"][0]["bodies"][1] = "ghost"
         bad = tmp_path / "bad.yaml"
-        bad.write_text(yaml.safe_dump(doc))
+        bad.write_text(yaml.safe_dump(doc, sort_keys=False))
+        text = bad.read_text().splitlines()
+        line = 1 + (next(i for i, t in enumerate(text) if t.strip() == "mass: -5") if field == "mass"
+                    else next(i for i, t in enumerate(text) if t.strip() == "- ghost"))
         assert main(["validate", str(bad)]) == 2
-        assert message in capsys.readouterr().err
+        assert message.format(line) in capsys.readouterr().err
 
 
 def test_usage_error_exits_2():

@@ -11,9 +11,8 @@ import pytest
 from campaign.sampling import Design
 from core.fused import layout
 from jettison import examples
-from jettison.cli import with_sampling
 from scenario.compile import compile_scenario
-from scenario.validation import load, validate
+from scenario.validation import load, validate, with_sampling
 
 
 def _dispersed_geometry():
@@ -46,7 +45,7 @@ CASES["stage_skirt, dispersed and nominal geometry"] = _mixed_geometry
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_a_batch_is_its_samples_compiled_one_by_one(case):
-    sc = with_sampling(CASES[case](), 6, None)
+    sc = validate(with_sampling(CASES[case]().model_dump(mode="json", exclude_none=True), 6))
     ids = np.arange(6)
     drawn = Design.of(sc).inputs(ids)
     model, batch = compile_scenario(sc, drawn, len(ids))
