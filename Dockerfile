@@ -15,5 +15,7 @@ USER jettison
 WORKDIR /home/jettison
 ENV JETTISON_DATA_DIR=/data \
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+# the engine's kernel compiled into the image user's cache: every container starts with it
+RUN jettison warmup
 EXPOSE 8000 8786
 CMD ["jettison", "serve", "--host", "0.0.0.0", "--port", "8000"]

@@ -279,4 +279,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from bench.markdown import recorded
+    markdown = sys.argv[sys.argv.index("--markdown") + 1] if "--markdown" in sys.argv else None
+    if markdown:   # written after the run: `python bench/campaign.py --markdown docs/performance/<name>.md`
+        del sys.argv[sys.argv.index("--markdown"):sys.argv.index("--markdown") + 2]
+    with recorded(markdown, "Campaign layer against the core (bench/campaign.py)"):
+        main()

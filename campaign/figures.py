@@ -21,11 +21,24 @@ def _fig(rows: int, cols: int, height: float = 3.6, width: float = 4.6) -> tuple
     return fig, np.atleast_1d(fig.subplots(rows, cols)).ravel()
 
 
+def _histogram(ax, v: np.ndarray) -> None:
+    """A histogram of ``v``; values equal to rounding (a load every sample shares) as one bar
+    named so: numpy cannot cut a range of a few rounding units into bins."""
+    scale = float(np.max(np.abs(v))) if len(v) else 0.0
+    if len(v) and np.ptp(v) <= 1e-9 * max(scale, 1e-300):
+        centre = float(np.median(v))
+        ax.hist(v, bins=1, range=(centre - 0.5 * max(abs(centre), 1.0) * 1e-3, centre + 0.5 * max(abs(centre), 1.0) * 1e-3),
+                color=BLUE, alpha=0.85)
+        ax.set_title(f"the same in every sample: {centre:.6g}", fontsize=9)
+        return
+    ax.hist(v, bins=min(60, max(10, len(v) // 20)), color=BLUE, alpha=0.85)
+
+
 def clearance(values: np.ndarray, limit: float, pair: str) -> Figure:
     """Histogram, empirical CDF and normal-probability plot of the lower tail of one pair's clearance."""
     v = np.sort(values[np.isfinite(values)])
     fig, (h, c, t) = _fig(1, 3)
-    h.hist(v, bins=min(60, max(10, len(v) // 20)), color=BLUE, alpha=0.85)
+    _histogram(h, v)
     c.step(v, np.arange(1, len(v) + 1) / len(v), where="post", color=BLUE)
     for ax in (h, c):
         ax.axvline(limit, color=RED, ls="--", label=f"min_clearance {limit:g} m")
@@ -54,7 +67,7 @@ def joint_loads(force: np.ndarray, moment: np.ndarray, joint: str, force_limit: 
     for ax, v, unit, name, limit in ((axes[0], force, "N", "force", force_limit),
                                      (axes[1], moment, "N m", "moment", moment_limit)):
         v = v[np.isfinite(v)]
-        ax.hist(v, bins=min(60, max(10, len(v) // 20)), color=BLUE, alpha=0.85)
+        _histogram(ax, v)
         if len(v):
             ax.axvline(np.quantile(v, 0.99865), color=GREY, ls=":", label="p99.865")
         if limit is not None:

@@ -46,38 +46,24 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    import numpy as np
+    from jettison.analysis import simulate
 
-    from campaign import parquet
-    from campaign.columns import history_columns, sample_columns, scenario_meta
-    from core.simulate import simulate
-    from scenario.compile import compile_scenario
-
-    sc = load(args.scenario)
-    model, params = compile_scenario(sc, batch=1)
-    res = simulate(model, params, history_samples=[0])
-    out = Path(args.out)
-    meta = scenario_meta(sc, campaign_id=f"simulate-{sc.name}")
-    ids = np.array([0])
-    cols, units = sample_columns(res, model, ids, sc.criteria.min_clearance)
-    parquet.write(out / "samples.parquet", parquet.table(cols, units, meta))
-    hcols, hunits = history_columns(res, model, ids)
-    parquet.write(out / "histories.parquet", parquet.table(hcols, hunits, meta))
-    print(f"nominal run of {sc.name!r}: status {cols['status'][0]}"
-          + (f" ({cols['error'][0]})" if cols["error"][0] else ""))
-    for key, value in cols.items():
+    nominal = simulate(load(args.scenario))
+    written = nominal.write(args.out)
+    row = nominal.samples.to_pylist()[0]
+    units = json.loads(nominal.samples.schema.metadata[b"units"])
+    print(f"nominal run of {nominal.scenario.name!r}: status {row['status']}" + (f" ({row['error']})" if row["error"] else ""))
+    for key, v in row.items():
         if key in ("sample", "status", "error", "warnings"):
             continue
-        v = value[0]
-        text = "null" if v is None or (isinstance(v, float) and np.isnan(v)) else (
-            f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v))
+        text = "null" if v is None or v != v else (f"{v:.6g}" if isinstance(v, float) else str(v))
         print(f"  {key:<44} {text} {units.get(key, '')}".rstrip())
-    for w in cols["warnings"][0]:
+    for w in row["warnings"]:
         print(f"  warning: {w}")
-    print(f"wrote {out / 'samples.parquet'} and {out / 'histories.parquet'}")
+    print(f"wrote {written[0]} and {written[1]}")
     if args.plot:
         from campaign.report import plot_histories
-        for path in plot_histories(out):
+        for path in plot_histories(Path(args.out)):
             print(f"wrote {path}")
     return 0
 
@@ -155,53 +141,28 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from workers.cluster import Executor, early
+    from campaign.folder import tables_of
+    from jettison.analysis import run
+    from jettison.progress import Bar
 
     sc = load(args.scenario, args.samples, args.seed)
     if args.ci_width is not None and sc.sampling.method == "subset":
         print("jettison run: --ci-width stops a Monte-Carlo campaign early; subset simulation runs its levels to the"
               " criterion", file=sys.stderr)
         return USAGE_ERROR
-    out = Path(args.out or f"out/{sc.name}")
-    from service.settings import Settings
-    settings = Settings()
-    if not (args.scheduler or os.environ.get("JETTISON_SCHEDULER")):
-        warm()               # the local workers then load it from the cache in a second
-    out.mkdir(parents=True, exist_ok=True)
-    log_file = out / "jettison.log"
-    with early(args.scheduler, args.workers, settings.dask_tls, log_file=log_file) as client:
-        # imported, and the campaign planned, while the workers start
-        from campaign import driver
-        from campaign.folder import tables_of
-        from jettison.progress import Bar
-        head = driver.run(sc, out, Executor(client), chunk_size=args.chunk_size, chunk_memory=settings.chunk_memory,
-                          ci_width=args.ci_width, on_progress=Bar())
-    print(headline.text(sc.name, head))
-    print(f"wrote {', '.join(t + '.parquet' for t in tables_of(sc.model_dump()))} in {out}")
+    done = run(sc, args.out, scheduler=args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
+               ci_width=args.ci_width, on_progress=Bar())
+    print(headline.text(sc.name, done.headline))
+    print(f"wrote {', '.join(t + '.parquet' for t in tables_of(sc.model_dump()))} in {done.folder}")
+    log_file = done.folder / "jettison.log"
     if log_file.exists() and log_file.stat().st_size:
         print(f"dask's messages of the run (recovered faults included) are in {log_file}")
     return 0
 
 
-COMPILING = "compiling the simulation kernel (once per installation: about a minute on 2 free cores)"
-
-
-def warm(force: bool = False) -> bool:
-    """Compile the kernel into its cache unless it is there (``force``: load it anyway); True
-    when this call compiled it. Said on the terminal, with the seconds it takes."""
-    from core.fused.cache import compiled
-    if compiled() and not force:
-        return False
-    fresh = not compiled()
-    from campaign.chunk import warm_up
-    from jettison.progress import spinner
-    with spinner(COMPILING if fresh else "loading the compiled simulation kernel"):
-        warm_up()
-    return fresh
-
-
 def cmd_warmup(args: argparse.Namespace) -> int:
     from core.fused.cache import cache_dir
+    from jettison.analysis import warm
     fresh = warm(force=True)
     print(f"simulation kernel {'compiled' if fresh else 'already compiled'}; cached in {cache_dir()}")
     return 0

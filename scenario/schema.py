@@ -12,12 +12,15 @@ from typing import Annotated, ClassVar, Literal
 import numpy as np
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
+from scenario.descriptions import describe
+
 NAME = r"^[A-Za-z0-9_.-]{1,64}$"
 
 
 class Strict(BaseModel):
-    # strict: a boolean or a string where a number is expected is refused (SPEC 16), in JSON and YAML alike
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
+    # strict: a boolean or a string where a number is expected is refused (SPEC 16), in JSON and YAML alike;
+    # the fields' meanings and units are written into the JSON Schema from scenario.descriptions
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True, json_schema_extra=describe)
 
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]

@@ -84,6 +84,7 @@ def shell(command: str, wheels: Path, venv: Path, cwd: Path) -> None:
 def test_the_tested_commands_are_the_dockerfiles():
     docker = (ROOT / "Dockerfile").read_text()
     assert f"RUN {BUILD}" in docker and f"RUN {INSTALL}" in docker
+    assert docker.index("\nUSER jettison") < docker.index("\nRUN jettison warmup")     # the user's own cache
     final = docker.split("\nFROM ")[-1]            # the image's own stage holds no source folder
     assert "COPY --from=build /wheels /wheels" in final and "COPY . ." not in final
     assert "\nUSER jettison" in final
@@ -134,6 +135,13 @@ def build() -> Path:
             os.chown(home, uid, pwd.getpwuid(uid).pw_gid)
         for p in [site_of(venv), *site_of(venv).rglob("*")]:   # a read-only install, as a wheel in a system folder
             p.chmod(stat.S_IMODE(p.lstat().st_mode) & ~0o222) if not p.is_symlink() else None
+        # the image's build step: the kernel compiled into the user's cache, said as it compiles
+        warm = subprocess.run([str(venv / "bin" / "jettison"), "warmup"], cwd=home, capture_output=True, text=True,
+                              timeout=1200, user=uid, group=uid and pwd.getpwuid(uid).pw_gid,
+                              env={**{k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR",
+                                                                                     "XDG_CACHE_HOME")},
+                                   "HOME": str(home)})
+        (base / "warmup.txt").write_text(f"{warm.returncode}\n{warm.stdout}{warm.stderr}")
     except BaseException:
         remove(base)
         raise
@@ -197,6 +205,19 @@ def test_wheel_holds_every_package_and_the_examples_and_nothing_generic(installe
     assert "jettison/examples/ground_test_measured.csv" in names      # `jettison calibrate` in the README
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert tops == set(TOP), f"top-level names in the wheel: {sorted(tops)}"
+
+
+def test_warmup_compiles_once_and_runs_find_it(installed):
+    """The image's ``jettison warmup`` on a fresh install compiles the kernel, saying so; a run after
+    it loads the cache and says nothing of compiling."""
+    code, _, said = (installed.base / "warmup.txt").read_text().partition("\n")
+    assert code == "0", said
+    assert "compiling the simulation kernel (once per installation" in said and "done in" in said
+    assert "simulation kernel compiled; cached in" in said
+    installed.run("jettison", "examples", "--out", "ex")
+    done = installed.run("jettison", "run", "ex/stage_skirt.yaml", "-n", "10", "--workers", "1", "--out", "warm")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "compiling" not in done.stderr and "P(recontact" in done.stdout
 
 
 def test_examples_and_a_campaign_from_an_unrelated_folder(installed):

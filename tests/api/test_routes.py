@@ -242,6 +242,11 @@ def test_cli_client_submits_watches_downloads_and_cancels(api, tmp_path, capsys,
     assert "succeeded, 40/40 samples, 0 failed" in capsys.readouterr().out
     assert main(["download", cid, "--out", str(tmp_path / "dl")]) == 0
     assert pq.read_table(tmp_path / "dl" / "samples.parquet").num_rows == 40
+    # the report comes with the tables: the page the service draws, figures inlined
+    assert "<img" in (tmp_path / "dl" / "report.html").read_text()
+    assert main(["submit", str(path), "-n", "7", "--seed", "3"]) == 0      # set without editing the file
+    other = re.search(r"campaign ([0-9a-f]{32}) queued", capsys.readouterr().out).group(1)
+    assert api.get(f"/campaigns/{other}", headers=AUTH).json()["progress"]["total"] == 7
     assert main(["cancel", cid]) == 1
     assert "409" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"
@@ -262,3 +267,25 @@ def test_a_database_gone_under_the_service_refuses_new_campaigns_with_503(tmp_pa
         assert r.status_code == 503 and r.json()["detail"].startswith("the database ")   # gone, or made anew
         h = c.get("/healthz")
         assert h.status_code == 503 and h.json()["status"] == "unhealthy"
+
+
+def test_a_yaml_body_is_read_as_the_command_line_reads_a_file(api):
+    """YAML 1.1 reads 2.0e4 as a string; the service's loader reads it as the number it is, names a
+    problem's line, and takes the sample count and seed from the query."""
+    import yaml
+    text = yaml.safe_dump(kickoff_campaign(samples=40, t_end=0.05), sort_keys=False)
+    text = text.replace("stiffness: 5000.0", "stiffness: 5.0e3")
+    assert "5.0e3" in text and isinstance(yaml.safe_load(text)["forces"][0]["stiffness"], str)
+    r = api.post("/campaigns", content=text, params={"samples": 9, "seed": 5},
+                 headers={**AUTH, "content-type": "application/yaml"})
+    assert r.status_code == 202, r.text
+    assert api.get(r.headers["location"], headers=AUTH).json()["progress"]["total"] == 9
+    bad = text.replace("stiffness: 5.0e3", "stifness: 5.0e3")
+    r = api.post("/scenarios/validate", content=bad, headers={**AUTH, "content-type": "application/yaml"})
+    line = 1 + next(i for i, t in enumerate(bad.splitlines()) if t.strip().startswith("stifness"))
+    problem = next(p for p in r.json()["problems"] if p["field"].endswith("stifness"))
+    assert r.status_code == 422 and problem["line"] == line and "did you mean 'stiffness'" in problem["message"]
+    r = api.post("/campaigns", content=text, params={"samples": 0}, headers={**AUTH, "content-type": "application/yaml"})
+    assert r.status_code == 422 and r.json()["problems"][0]["field"] == "query.samples"
+    r = api.post("/campaigns", content=b"a: [", headers={**AUTH, "content-type": "application/yaml"})
+    assert r.status_code == 422 and r.json()["problems"][0]["field"] == "body"

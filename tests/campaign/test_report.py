@@ -102,3 +102,16 @@ def test_a_report_draws_only_the_most_critical_joints_and_names_the_rest(tmp_pat
     text = build(tmp_path, max_items=2).read_text()
     assert {f"loads_{top}", f"loads_{other}"} <= {p.stem for p in (tmp_path / "report").glob("*.png")}
     assert "not drawn" not in text
+
+
+def test_a_load_every_sample_shares_is_one_bar_named_so():
+    """A weld holding a spring's preload carries it in every sample, equal to rounding: numpy
+    cannot cut that range into bins, and the figure says what it is instead."""
+    import numpy as np
+
+    from campaign.figures import joint_loads
+    force = 2000.0 + np.array([0.0, 2.3e-13, -4.5e-13, 0.0])
+    fig = joint_loads(force, np.full(4, 3.0e-15), "clamp", None, None)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert "the same in every sample: 2000" in titles
+    assert sum(p.get_height() for p in fig.axes[0].patches) == 4

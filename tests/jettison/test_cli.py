@@ -109,3 +109,66 @@ def test_run_prints_progress_and_the_headline(tmp_path, capsys):
     assert "3-sigma (p99.865) j: force" in text.out
     meta = json.loads(pq.read_schema(out / "samples.parquet").metadata[b"scenario"])
     assert meta["sampling"] == {"method": "random", "samples": 60, "seed": 4}
+
+
+def test_version_and_the_examples_listed_with_a_line_each(capsys):
+    import core
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"jettison {core.__version__}"
+    assert main(["examples", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == examples.names()
+    # each line is the first sentence of that scenario's own description
+    for line in lines:
+        name, text = line.split(maxsplit=1)
+        assert yaml.safe_load(examples.path(name).read_text())["description"].startswith(text)
+
+
+def test_a_missing_file_is_named_as_missing(tmp_path, capsys):
+    assert main(["validate", str(tmp_path / "nope.yaml")]) == 2
+    missing = tmp_path / "nope.yaml"
+    assert capsys.readouterr().err.strip() == f"jettison validate: cannot read {missing}: No such file or directory"
+
+
+def test_an_unknown_nested_field_suggests_the_nearest(tmp_path, capsys):
+    doc = yaml.safe_load(examples.path("stage_skirt.yaml").read_text())
+    doc["forces"][1]["stifness"] = doc["forces"][1].pop("stiffness")
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    assert main(["validate", str(tmp_path / "s.yaml")]) == 2
+    err = capsys.readouterr().err
+    name = doc["forces"][1]["name"]
+    assert f"forces[1] ({name}).stifness" in err and "unknown field; did you mean 'stiffness'?" in err
+    assert f"forces[1] ({name}).stiffness" in err and "Field required" in err
+
+
+def test_the_serve_banner_names_address_data_cluster_and_token(tmp_path):
+    from jettison.cli import serve_banner
+    from service.settings import Settings
+    open_ = "\n".join(serve_banner(Settings(data_dir=tmp_path, workers=3), "127.0.0.1", 8123))
+    assert "http://127.0.0.1:8123" in open_ and str(tmp_path.resolve()) in open_
+    assert "local dask cluster of 3 worker processes" in open_ and "not set: anyone" in open_
+    guarded = "\n".join(serve_banner(Settings(data_dir=tmp_path, api_token="s3cret", scheduler="tcp://h:8786"), "::1", 80))
+    assert "http://[::1]:80" in guarded and "tcp://h:8786" in guarded and "token        set" in guarded
+    assert "s3cret" not in guarded
+
+
+def test_a_headline_without_clearance_pairs_says_recontact_is_not_monitored():
+    from jettison.headline import text
+    head = {"samples": 10, "failed": 0, "clearance_pairs": 0, "min_clearance": 0.0,
+            "recontact": {"k": 0, "n": 10, "p": 0.0, "ci_low": 0.0, "ci_high": 0.3},
+            "clearance_min": {"p0_135": None, "p50": None, "min": None},
+            "joint_loads_3sigma": {"ball": {"joint_force_p99_865": 2.8e-12, "joint_moment_p99_865": 4.0}},
+            "sensitivity": []}
+    out = text("orbit", head)
+    assert "not monitored (the scenario has no clearance pairs)" in out and "P(recontact" not in out
+    assert "force < 1e-06 N (none)" in out and "moment 4 N m" in out
+
+
+def test_warmup_finds_the_compiled_kernel(capsys):
+    from core.fused.cache import cache_dir, compiled
+    assert main(["warmup"]) == 0
+    out = capsys.readouterr()
+    assert compiled() and f"cached in {cache_dir()}" in out.out
+    # compiled here already (the suite's earlier tests) or by this call: announced either way
+    assert "simulation kernel" in out.err and "done in" in out.err

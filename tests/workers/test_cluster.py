@@ -167,3 +167,24 @@ def test_workers_reuse_freed_memory_without_page_faults(client):
     plain = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env={**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536", "PYTHONPATH": str(root)})
     assert int(plain.stdout) > 300
+
+
+def _complain() -> int:
+    import logging
+    logging.getLogger("distributed.worker").error("Failed to communicate with scheduler during heartbeat.")
+    return os.getpid()
+
+
+def test_dask_messages_go_to_the_log_file_not_the_terminal(tmp_path, capfd):
+    """A worker's error that dask recovers from (a failed heartbeat) is written to the run's log
+    file, with the worker's pid, and not to the terminal (the workers' stderr is this process's)."""
+    from workers.cluster import connect
+    log = tmp_path / "jettison.log"
+    with connect(n_workers=1, log_file=log) as client:
+        pid = client.submit(_complain, pure=False).result()
+        time.sleep(0.5)
+    assert pid != os.getpid()
+    text = log.read_text()
+    assert f"pid {pid} distributed.worker ERROR: Failed to communicate with scheduler during heartbeat." in text
+    assert "Failed to communicate" not in capfd.readouterr().err
+    assert "JETTISON_LOG_FILE" not in os.environ          # the setting ends with the cluster
