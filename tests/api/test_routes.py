@@ -214,7 +214,8 @@ def test_limits_and_malformed_bodies_are_422(api):
     r = api.post("/campaigns", content=b"{not json", headers={**AUTH, "content-type": "application/json"})
     assert r.status_code == 422
     r = api.post("/campaigns", content=b"\xff\xd0{", headers={**AUTH, "content-type": "application/json"})
-    assert r.status_code == 422 and r.json()["problems"] == [{"field": "body", "message": "the body is not a JSON document (not UTF-8 text)"}]
+    assert r.status_code == 422 and r.json()["problems"] == [
+        {"field": "body", "message": "the body is not a JSON document (not UTF-8 text)"}]
     r = api.post("/campaigns", json=[1, 2], headers=AUTH)
     assert r.status_code == 422 and r.json()["problems"][0]["field"] == "body"
     assert api.post("/scenarios/validate", json=kickoff_campaign(), headers=AUTH).json()["valid"] is True
