@@ -110,9 +110,9 @@ def test_a_guide_runs_as_written(guide, tmp_path):
                     background.append(proc)
                     _wait_for(cmd, proc, log)
                     continue
-                done = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, env=env, capture_output=True, text=True,
-                                      timeout=600)
-                output = done.stdout + done.stderr
+                done = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, text=True, timeout=600)     # in the order printed
+                output = done.stdout
                 assert done.returncode == 0, f"{guide}: `{cmd}` exited {done.returncode}:\n{output[-3000:]}"
                 missing = shown_in_order(expected, output)
                 assert missing is None, f"{guide}: `{cmd}` did not print\n  {missing}\nit printed:\n{output[-4000:]}"
