@@ -89,39 +89,18 @@ def override(sc: Scenario | str | Path | Mapping[str, Any], values: Mapping[str,
     section's field (``simulation.t_end``, ``sampling.method``). ``samples`` and ``seed`` set
     ``sampling.samples`` and ``sampling.seed``.
     """
-    from scenario.paths import TOKEN
+    from scenario.paths import set_path
     from scenario.validation import validate, with_sampling
     doc = load(sc).model_dump(mode="json", exclude_none=True)
     problems = []
     for path, value in (values or {}).items():
         try:
-            _put(doc, TOKEN.findall(path), value)
+            set_path(doc, path, value, add=True)
         except (KeyError, IndexError, TypeError, StopIteration):
             problems.append(Problem(path, "no such field in the scenario"))
     if problems:
         raise ScenarioError(problems)
     return validate(with_sampling(doc, samples, seed), **_limits())
-
-
-def _put(node: Any, tokens: list[tuple[str, str]], value: Any) -> None:
-    """Set ``value`` at a path's tokens: list items by name or index, mapping keys (a missing
-    key of a mapping section is added; the schema then judges it)."""
-    for k, (name, index) in enumerate(tokens):
-        last = k == len(tokens) - 1
-        if index:
-            if last:
-                node[int(index)] = value
-                return
-            node = node[int(index)]
-        elif isinstance(node, list):
-            node = next(x for x in node if isinstance(x, dict) and x.get("name") == name)
-            if last:
-                raise KeyError(name)
-        elif last:
-            node[name] = value
-            return
-        else:
-            node = node.setdefault(name, {}) if isinstance(node, dict) else node[name]
 
 
 def warm(force: bool = False, say: bool = True) -> bool:

@@ -147,9 +147,11 @@ _UNITS = {"mass": "kg", "cg": "m", "inertia": "kg m^2", "position": "m", "veloci
           "moment_point": "m"}
 
 
-def set_path(doc: Any, path: str, value: float) -> None:
-    """Set the scalar at a path of ``scalars`` (list items by name, entries by index) in a
-    scenario document (``jettison calibrate``'s calibrated scenario)."""
+def set_path(doc: Any, path: str, value: Any, add: bool = False) -> None:
+    """Set the value at a path of ``scalars`` (list items by name, entries by index) in a scenario
+    document (``jettison calibrate``'s calibrated scenario, ``jettison.override``). ``add``: a
+    missing key of a mapping section is added (the schema then judges it). ``KeyError``,
+    ``IndexError``, ``TypeError`` or ``StopIteration`` when the path does not lead to a field."""
     node = doc
     tokens = TOKEN.findall(path)
     for k, (name, index) in enumerate(tokens):
@@ -165,5 +167,5 @@ def set_path(doc: Any, path: str, value: float) -> None:
             node[name] = value
             return
         else:
-            node = node[name]
+            node = node.setdefault(name, {}) if add and isinstance(node, dict) else node[name]
     raise KeyError(path)

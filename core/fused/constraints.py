@@ -296,8 +296,8 @@ def apply(y, p, st, w, mode, aux):
         return True
     L = st[N_JOINT]
     # One weld, the commonest stack: with literal sizes LLVM unrolls the solve's loops, the same
-    # arithmetic in the same order (results bit for bit), the welded phase 18 % faster for 9 s more
-    # of the kernel's compilation (README, Measured: issue 13's ninth round)
+    # arithmetic in the same order (results bit for bit), the welded phase about 18 % faster for
+    # about 9 s more of the kernel's compilation
     if m == 6 and L == 1:
         return _solve_rows(y, p, st, w, aux, 6, 1)
     return _solve_rows(y, p, st, w, aux, m, L)
