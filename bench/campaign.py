@@ -61,7 +61,7 @@ from campaign import driver
 from campaign.sampling import Design
 from core.simulate import simulate
 from jettison import examples
-from jettison.cli import with_sampling
+from jettison.analysis import override
 from scenario.compile import compile_scenario
 from scenario.validation import load
 from workers.cluster import Executor, connect
@@ -80,7 +80,7 @@ def cpu_seconds() -> float:
 def core_rates(sc, batch: int) -> tuple[float, float]:
     """The kernel's samples per second of wall time and per second of this process's CPU time."""
     ids = np.arange(1, batch + 1)
-    sc = with_sampling(sc, batch + 1, None)
+    sc = override(sc, samples=batch + 1)
     model, params = compile_scenario(sc, Design.of(sc).inputs(ids), batch)
     t, c = time.perf_counter(), cpu_seconds()
     simulate(model, params)
@@ -110,7 +110,7 @@ def outside_kernel_ms(sc, chunk_size: int, chunks: int = 6) -> float:
             kernel(*a)
             inside[0] += time.perf_counter() - start
         return call
-    plan = Plan.of(with_sampling(sc, chunk_size * (chunks + 1), None))
+    plan = Plan.of(override(sc, samples=chunk_size * (chunks + 1)))
     out = Path(tempfile.mkdtemp(prefix="jettison-bench-"))
     indexing.compiled = timed
     try:
@@ -244,7 +244,7 @@ def main() -> None:
           f" per CPU second")
     rows = []
     for n in (args.small, args.samples):
-        sc = with_sampling(base, n, None)
+        sc = override(base, samples=n)
         with connect(n_workers=args.workers) as client:
             elapsed, mem, worker_cpu, driver_cpu = campaign_rate(sc, client, args.chunk_size)
         rate, cpu = core_rate_all_cores(args.chunk_size, args.workers, simulation)
@@ -279,9 +279,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    from bench.markdown import recorded
-    markdown = sys.argv[sys.argv.index("--markdown") + 1] if "--markdown" in sys.argv else None
-    if markdown:   # written after the run: `python bench/campaign.py --markdown docs/performance/<name>.md`
-        del sys.argv[sys.argv.index("--markdown"):sys.argv.index("--markdown") + 2]
-    with recorded(markdown, "Campaign layer against the core (bench/campaign.py)"):
-        main()
+    from bench.record import run  # --markdown PATH: the results as a docs section
+    run(main, "Campaign layer against the core (bench/campaign.py)")

@@ -72,4 +72,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from bench.record import run  # --markdown PATH: the results as a docs section
+    run(main, "jettison run from start to exit (bench/command.py)")

@@ -244,9 +244,5 @@ def step_cost(name: str, what: str, without: dict, with_: dict, B: int, engine: 
 
 
 if __name__ == "__main__":
-    from bench.markdown import recorded
-    markdown = sys.argv[sys.argv.index("--markdown") + 1] if "--markdown" in sys.argv else None
-    if markdown:   # written after the run: `python bench/engine.py --markdown docs/performance/<name>.md`
-        del sys.argv[sys.argv.index("--markdown"):sys.argv.index("--markdown") + 2]
-    with recorded(markdown, "Engine throughput and accuracy (bench/engine.py)"):
-        main()
+    from bench.record import run  # --markdown PATH: the results as a docs section
+    run(main, "Engine throughput and accuracy (bench/engine.py)")

@@ -71,10 +71,10 @@ def _inside(args: argparse.Namespace, out: Path) -> None:
     from campaign.sampling import Design
     from core.fused import stepper
     from core.simulate import simulate
-    from jettison.cli import with_sampling
+    from jettison.analysis import override
     from scenario.compile import compile_scenario
 
-    sc = with_sampling(_scenario(args.scenario, args.set), args.batch + 1, None)
+    sc = override(_scenario(args.scenario, args.set), samples=args.batch + 1)
     model, params = compile_scenario(sc, Design.of(sc).inputs(np.arange(1, args.batch + 1)), args.batch)
     simulate(model, params)                       # compiles
     start = time.perf_counter()
@@ -159,4 +159,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from bench.record import run  # --markdown PATH: the results as a docs section
+    run(main, "Where the kernel's time goes (bench/kernel_profile.py)")

@@ -10,9 +10,12 @@ So a number in a guide is what the code prints today.
 
 from __future__ import annotations
 
+import contextlib
 import doctest
 import os
 import re
+import signal
+import socket
 import subprocess
 import sys
 import time
@@ -23,7 +26,7 @@ import pytest
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 CONSOLE_GUIDES = ["getting-started.md", "guides/first-scenario.md", "guides/ground-test.md", "guides/rare-events.md",
-                  "guides/launcher.md"]
+                  "guides/launcher.md", "guides/service.md", "guides/dask-cluster.md"]
 _BLOCK = re.compile(r"^```(\w+)([^\n]*)\n(.*?)^```", re.S | re.M)
 
 
@@ -52,13 +55,15 @@ def commands(body: str) -> list[tuple[str, list[str]]]:
 
 
 def shown_in_order(expected: list[str], output: str) -> str | None:
-    """None when every expected line (``...`` aside) is a line of ``output``, in order; else the first missing."""
+    """None when every expected line (``...`` aside) is in a line of ``output``, in order; else the
+    first missing. Inside a line, ``...`` stands for any text (an id, a count of workers)."""
     got = [line.rstrip() for line in output.splitlines()]
     at = 0
     for want in expected:
         if want.strip() == "...":
             continue
-        while at < len(got) and want.strip() not in got[at]:
+        pattern = re.compile(".*".join(re.escape(part) for part in want.strip().split("...")))
+        while at < len(got) and not pattern.search(got[at]):
             at += 1
         if at == len(got):
             return want
@@ -73,15 +78,22 @@ def _env(tmp: Path) -> dict[str, str]:
 
 
 def _wait_for(cmd: str, server: subprocess.Popen, log: Path) -> None:
+    """Until a background server answers: ``jettison serve`` on its /healthz, another (a dask
+    scheduler) on its ``--port``; one without a port (a dask worker) is not waited for."""
     port = re.search(r"--port (\d+)", cmd)
-    assert port, f"a background command names its --port: {cmd}"
+    if not port:
+        return
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         assert server.poll() is None, f"{cmd} exited:\n{log.read_text()[-3000:]}"
         try:
-            if httpx.get(f"http://127.0.0.1:{port.group(1)}/healthz", timeout=2).status_code == 200:
+            if "jettison serve" in cmd:
+                if httpx.get(f"http://127.0.0.1:{port.group(1)}/healthz", timeout=2).status_code == 200:
+                    return
+            else:
+                socket.create_connection(("127.0.0.1", int(port.group(1))), timeout=2).close()
                 return
-        except httpx.HTTPError:
+        except (httpx.HTTPError, OSError):
             time.sleep(0.5)
     pytest.fail(f"{cmd} did not come up:\n{log.read_text()[-3000:]}")
 
@@ -117,12 +129,13 @@ def test_a_guide_runs_as_written(guide, tmp_path):
                 missing = shown_in_order(expected, output)
                 assert missing is None, f"{guide}: `{cmd}` did not print\n  {missing}\nit printed:\n{output[-4000:]}"
     finally:
-        for proc in background:
-            proc.terminate()
+        for proc in background:          # the whole session: a server and what it started
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGTERM)
             try:
                 proc.wait(30)
             except subprocess.TimeoutExpired:
-                proc.kill()
+                os.killpg(proc.pid, signal.SIGKILL)
     assert ran, f"{guide} has no command to run"
 
 
@@ -140,3 +153,4 @@ def test_commands_are_parsed_with_their_output():
     assert commands(body) == [("jettison run a.yaml -n 4", ["line one", "..."]), ("ls", [])]
     assert shown_in_order(["b", "...", "d"], "a\nb\nc\nd\n") is None
     assert shown_in_order(["d", "b"], "a\nb\nc\nd\n") == "b"
+    assert shown_in_order(['{"id":"...","status":"queued"...'], '{"id":"ab12","status":"queued","links":{}}') is None

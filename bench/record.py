@@ -12,7 +12,7 @@ import io
 import os
 import platform
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 
@@ -49,8 +49,19 @@ def recorded(path: str | None, title: str) -> Iterator[None]:
     buffer = io.StringIO()
     with contextlib.redirect_stdout(_Tee(sys.stdout, buffer)):
         yield
-    command = " ".join(["python", *sys.argv]).replace(f"--markdown {path}", "").strip()
+    command = " ".join(["python", *sys.argv])
     text = (f"## {title}\n\n`{command}`, on {machine()}, {datetime.date.today().isoformat()}:\n\n"
             f"```text\n{buffer.getvalue().rstrip()}\n```\n")
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text(text)
+
+
+def run(main: Callable[[], None], title: str) -> None:
+    """Run a bench's ``main``, taking ``--markdown PATH`` off the command line for :func:`recorded`."""
+    path = None
+    if "--markdown" in sys.argv:
+        k = sys.argv.index("--markdown")
+        path = sys.argv[k + 1]
+        del sys.argv[k:k + 2]
+    with recorded(path, title):
+        main()
