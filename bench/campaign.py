@@ -19,7 +19,7 @@ with dt 0.05 s, the largest step while anything acts). In one run it measures
    and the marginal rate, ``(samples - small) / (T(samples) - T(small))``, without the fixed costs;
 
 and prints the campaign's rate per worker as a fraction of the core's rate with every core busy
-(issue 13's targets: >= 0.75 at 10^4, >= 0.9 at 10^5). The machine's speed drifts by tens of
+(the targets: >= 0.75 at 10^4, >= 0.9 at 10^5). The machine's speed drifts by tens of
 per cent within minutes here, so the core with every core busy is measured before, between and
 after the two campaigns, and each campaign is set against the mean of the two measurements that
 bracket it (the marginal rate against the mean of all three); the three are printed, so a run

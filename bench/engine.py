@@ -74,7 +74,7 @@ def solve_ivp_run(model, params, rtol: float) -> np.ndarray:
                 aux = rhs(np.array([tt]), yy.reshape(1, N, 13), mode, model, params)[2]
                 # a hair past the root, as the engines end a cut step (the "hi" side of their
                 # bracket): at the located state the column is then negative, and toggled it agrees;
-                # located a hair short, the toggled column was due at once and flipped back (issue 12)
+                # located a hair short, the toggled column was due at once and flipped back
                 return events.values(aux, mode, params, model, lay)[0, e] + PAST_ROOT
             g.terminal, g.direction = True, -1
             return g

@@ -98,7 +98,7 @@ def inertial(y: np.ndarray, t: np.ndarray, origin: np.ndarray, velocity: np.ndar
     The engines integrate positions relative to a point ``origin (B, 3) + velocity (B, 3) t`` and
     velocities relative to ``velocity``, the stack's initial velocity; after every step the origin
     moves to the bodies' centre of mass (``recentre``). In orbit an absolute position of 1e7 m
-    rounds to 2e-9 m, and a weld's drift was that rounding (issue 12); relative to the stack the
+    rounds to 2e-9 m, and a weld's drift was that rounding; relative to the stack the
     positions stay metres. The rounding of the origin itself is common to every body: it moves
     no body relative to another, and gravity and aerodynamics, evaluated at the absolute
     position, vary over it by 1e-15 of themselves."""

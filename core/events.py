@@ -99,7 +99,7 @@ def live(ev0: np.ndarray, kink: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     negative; a kink column fires when it changes sign. The strict inequality matters: the
     state just past a located root can sit at exactly zero (an extension equal to the stroke
     to the last bit), and the toggled mode's column is then -0.0; read as "due", it toggled the
-    mode straight back and a spring pushed on past its stroke (issue 12).
+    mode straight back and a spring pushed on past its stroke.
     """
     sign0 = np.where(kink, np.sign(ev0), 1.0)
     return sign0, np.where(kink, sign0 * ev0 > 0.0, ev0 >= 0.0)

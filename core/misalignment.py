@@ -1,4 +1,4 @@
-"""Joint misalignment at t = 0: B's copy of a joint displaced from A's (issue 15).
+"""Joint misalignment at t = 0: B's copy of a joint displaced from A's.
 
 A misalignment is the pose of B's copy of the joint frame relative to A's copy at t = 0: an offset
 ``delta`` (m) and a rotation vector ``theta`` (rad), both in the joint frame ``F`` about the joint

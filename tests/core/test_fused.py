@@ -87,7 +87,7 @@ def test_examples_with_their_dispersions(name):
     model, params = compile_scenario(sc, drawn, n)
     # composite_orbit's positions are kept relative to a reference moving with the stack
     # (core.bodies.inertial): in ECI, one rounding unit at 1.1e7 m was 1.9e-9 m, and the weld's
-    # drift was the rounding of the engines' operation orders (issue 12, part 4); now every
+    # drift was the rounding of the engines' operation orders; now every
     # metric agrees to 1e-9, the drift included
     assert_same(*both(model, params))
 

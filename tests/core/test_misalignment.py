@@ -1,4 +1,4 @@
-"""Joint misalignment at t = 0 (issue 15, core.misalignment): B's copy of a joint displaced from
+"""Joint misalignment at t = 0 (core.misalignment): B's copy of a joint displaced from
 A's by an offset and a rotation in the joint frame, on both engines.
 
 References: scipy's ``Rotation.from_rotvec`` for the maps (an implementation independent of

@@ -46,7 +46,7 @@ def final_energy(doc: dict, engine: str):
     return kinetic_energy(res.y_end, params["body_mass"], params["body_inertia"])[0], res
 
 
-# the case of issue 12: the fourth spring's located end-of-stroke state has an extension equal to
+# a case once missed: the fourth spring's located end-of-stroke state has an extension equal to
 # its stroke to the last bit, so its margin is exactly 0.0 and the toggled column -0.0
 TIE_SPRINGS = [
     {"preload": 1030.9600419095839, "stiffness": 52679.04055998419, "stroke": 0.06861261348732782,

@@ -28,7 +28,7 @@ def test_campaign_examples_have_realistic_dispersions(name):
 
 
 def test_launcher_example_disperses_its_retro_motors():
-    """launcher_separation disperses what issue 14 names (retro thrust, isp, ignition delay,
+    """launcher_separation disperses what a launcher analysis disperses (retro thrust, isp, ignition delay,
     propellant mass, cgs), no draw of 1000 breaks a field rule, and its four retros share the
     spent stage's propellant."""
     sc = load(examples.path("launcher_separation.yaml"))
