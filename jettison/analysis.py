@@ -229,8 +229,9 @@ def run(sc: Scenario | str | Path | Mapping[str, Any], out: str | Path | None = 
     if samples is not None or seed is not None:
         sc = override(sc, samples=samples, seed=seed)
     if ci_width is not None and sc.sampling.method == "subset":
-        raise ScenarioError([Problem("sampling.method", "ci_width stops a Monte-Carlo campaign early; subset"
-                                                        " simulation runs its levels to the criterion")])
+        raise ScenarioError([Problem("sampling.method", "an early stop on the interval's width (--ci-width) is for"
+                                                        " Monte-Carlo campaigns; subset simulation runs its levels to"
+                                                        " the criterion")])
     folder = Path(out or f"out/{sc.name}")
     settings = Settings()
     if not (scheduler or os.environ.get("JETTISON_SCHEDULER")):

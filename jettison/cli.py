@@ -146,10 +146,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     from jettison.progress import Bar
 
     sc = load(args.scenario, args.samples, args.seed)
-    if args.ci_width is not None and sc.sampling.method == "subset":
-        print("jettison run: --ci-width stops a Monte-Carlo campaign early; subset simulation runs its levels to the"
-              " criterion", file=sys.stderr)
-        return USAGE_ERROR
     done = run(sc, args.out, scheduler=args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
                ci_width=args.ci_width, on_progress=Bar())
     print(headline.text(sc.name, done.headline))

@@ -10,7 +10,7 @@ from campaign.formatting import fmt
 ROUNDING_N = 1e-6
 
 
-def load(v: Any, unit: str) -> str:
+def amount(v: Any, unit: str) -> str:
     if isinstance(v, float) and abs(v) < ROUNDING_N:
         return f"< {ROUNDING_N:g} {unit} (none)"
     return f"{fmt(v)} {unit}"
@@ -32,8 +32,8 @@ def text(name: str, head: dict[str, Any]) -> str:
         lines.append(f"  P(recontact < {head.get('min_clearance', 0.0):g} m)  {fmt(r['p'])}  ({how}), {interval(r)}")
         lines.append(f"  clearance_min  p0.135 {fmt(c['p0_135'])} m   p50 {fmt(c['p50'])} m   min {fmt(c['min'])} m")
     for joint, loads in head["joint_loads_3sigma"].items():
-        lines.append(f"  3-sigma (p99.865) {joint}: force {load(loads.get('joint_force_p99_865'), 'N')},"
-                     f" moment {load(loads.get('joint_moment_p99_865'), 'N m')}")
+        lines.append(f"  3-sigma (p99.865) {joint}: force {amount(loads.get('joint_force_p99_865'), 'N')},"
+                     f" moment {amount(loads.get('joint_moment_p99_865'), 'N m')}")
     for joint, e in head.get("overload", {}).items():
         lines.append(f"  P(overload of {joint})  {fmt(e.get('p'))}  ({e.get('k')}/{e.get('n')}), {interval(e)}")
     if head["sensitivity"]:

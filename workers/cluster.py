@@ -77,7 +77,8 @@ def _logging_to(log_file: Path | None) -> Iterator[int]:
             os.environ[preload.LOG_ENV] = saved
 
 
-def _connected(address: str | None, n_workers: int | None, tls, quiet: int) -> Iterator[Client]:
+def _connected(address: str | None, n_workers: int | None, tls: tuple[str | Path, str | Path, str | Path] | None,
+               quiet: int) -> Iterator[Client]:
     if address:
         security = None if tls is None else Security(
             tls_ca_file=str(tls[0]), tls_client_cert=str(tls[1]), tls_client_key=str(tls[2]), require_encryption=True)

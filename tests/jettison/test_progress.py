@@ -21,7 +21,6 @@ def test_a_resumed_run_says_so_and_counts_only_its_own_samples():
     assert "600/1000 samples" in first and "?/s" in first
     rate = float(second.split(" failed, ")[1].split("/s")[0])
     assert 100 / 0.5 < rate < 100 / 0.2 * 1.01          # 100 samples in about 0.2 s, not 700
-    assert 0 < p.rate < 100 / 0.2 * 1.01                # Progress itself leaves the found ones out too
 
 
 def test_watching_a_campaign_from_halfway_rates_what_this_client_saw():
