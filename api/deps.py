@@ -7,7 +7,6 @@ import json
 from dataclasses import dataclass
 from typing import Annotated, Any
 
-import yaml
 from fastapi import Depends, Request
 
 from scenario import yamldoc
@@ -123,7 +122,7 @@ async def document(request: Request) -> Document:
             doc = yamldoc.load(text, request.app.state.settings.max_request_bytes, lines)
         except yamldoc.DocumentTooLarge as exc:
             raise ScenarioError([Problem("body", str(exc))]) from None
-        except (yaml.YAMLError, RecursionError) as exc:
+        except (yamldoc.YAMLError, RecursionError) as exc:
             raise ScenarioError([Problem("body", f"the body is not {what} document: {exc}")]) from None
     else:
         try:

@@ -25,6 +25,9 @@ class _Loader(yaml.SafeLoader):
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789."))
 
 
+YAMLError = yaml.YAMLError      # what a malformed document raises, for readers that do not import yaml
+
+
 class DocumentTooLarge(ValueError):
     """The document expands beyond the size limit or nests too deep."""
 

@@ -26,7 +26,9 @@ OWNERS = {"dask": ("workers",), "distributed": ("workers",),
           "fastapi": ("api",), "starlette": ("api",), "uvicorn": ("jettison.cli",),
           "httpx": ("service.client", "jettison.cli"), "matplotlib": ("campaign.figures", "campaign.report"),
           "yaml": ("scenario",), "pydantic": ("scenario", "service.settings", "api"),
-          "pydantic_settings": ("service.settings",), "pyarrow": ("campaign",), "pandas": ("scenario.tablefiles", "campaign")}
+          "pydantic_settings": ("service.settings",),
+          # the Python API hands out the tables as Arrow tables and DataFrames: those types are its contract
+          "pyarrow": ("campaign", "jettison.analysis"), "pandas": ("scenario.tablefiles", "campaign", "jettison.analysis")}
 
 
 def modules() -> dict[str, Path]:

@@ -21,7 +21,7 @@ def path(name: str) -> Path:
 
 def summary(name: str, width: int = 100) -> str:
     """The first sentence of a bundled scenario's ``description``, at most ``width`` characters."""
-    import yaml
-    text = " ".join(str((yaml.safe_load(path(name).read_text()) or {}).get("description", "")).split())
+    from scenario import yamldoc
+    text = " ".join(str((yamldoc.load(path(name).read_text(), 4_000_000) or {}).get("description", "")).split())
     first = text.split(". ")[0].rstrip(".")
     return first if len(first) <= width else first[:width - 3].rstrip(" ,;:") + "..."
