@@ -279,5 +279,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    from bench.record import run  # --markdown PATH: the results as a docs section
-    run(main, "Campaign layer against the core (bench/campaign.py)")
+    from bench import record  # --markdown PATH: the results as a docs section
+    record.run(main, "Campaign layer against the core (bench/campaign.py)")

@@ -55,11 +55,11 @@ def main() -> None:
         path = folder / "scenario.yaml"
         path.write_text(yaml.safe_dump(scenario(simulation).model_dump(mode="json", exclude_none=True)))
         run_once(path, 64, args.chunk_size, folder / "out")        # the kernel compiled or loaded once, untimed
-        cores = [core_rate_all_cores(args.chunk_size, workers, simulation)]
+        cores = [core_rate_all_cores(args.chunk_size, workers, simulation)[0]]      # samples/s per process
         walls = []
         for _ in range(args.runs):
             walls.append(run_once(path, args.samples, args.chunk_size, folder / "out"))
-            cores.append(core_rate_all_cores(args.chunk_size, workers, simulation))
+            cores.append(core_rate_all_cores(args.chunk_size, workers, simulation)[0])
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     print(f"stage_skirt, {args.integrator}{f' rtol {args.rtol:g}' if args.integrator == 'dopri5' else ''},"
@@ -72,5 +72,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    from bench.record import run  # --markdown PATH: the results as a docs section
-    run(main, "jettison run from start to exit (bench/command.py)")
+    from bench import record  # --markdown PATH: the results as a docs section
+    record.run(main, "jettison run from start to exit (bench/command.py)")

@@ -244,5 +244,5 @@ def step_cost(name: str, what: str, without: dict, with_: dict, B: int, engine: 
 
 
 if __name__ == "__main__":
-    from bench.record import run  # --markdown PATH: the results as a docs section
-    run(main, "Engine throughput and accuracy (bench/engine.py)")
+    from bench import record  # --markdown PATH: the results as a docs section
+    record.run(main, "Engine throughput and accuracy (bench/engine.py)")

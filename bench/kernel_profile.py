@@ -160,5 +160,5 @@ def main() -> None:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from bench.record import run  # --markdown PATH: the results as a docs section
-    run(main, "Where the kernel's time goes (bench/kernel_profile.py)")
+    from bench import record  # --markdown PATH: the results as a docs section
+    record.run(main, "Where the kernel's time goes (bench/kernel_profile.py)")

@@ -296,5 +296,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    from bench.record import run  # --markdown PATH: the results as a docs section
-    run(main, "Lockstep lanes against the kernel (bench/lanes.py)")
+    from bench import record  # --markdown PATH: the results as a docs section
+    record.run(main, "Lockstep lanes against the kernel (bench/lanes.py)")

@@ -144,5 +144,5 @@ def main() -> None:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from bench.record import run  # --markdown PATH: the results as a docs section
-    run(main, "The service under load (bench/service_load.py)")
+    from bench import record  # --markdown PATH: the results as a docs section
+    record.run(main, "The service under load (bench/service_load.py)")
