@@ -92,9 +92,10 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def scenario_reference(schema: dict[str, Any]) -> str:
+def scenario_reference(schema: dict[str, Any], examples: dict[str, dict[str, Any]] | None = None) -> str:
     """The scenario reference page, from the JSON Schema; raises ``ValueError`` naming every field
-    without a description or, numeric, without a unit."""
+    without a description or, numeric, without a unit. ``examples`` by model name, in their keys'
+    order (the schema's copies have their keys sorted), else the schema's."""
     defs = dict(schema["$defs"], Scenario=schema)
     missing = [f"{name}.{field}: no description" if "description" not in prop else f"{name}.{field}: no unit"
                for name, model in defs.items() for field, prop in model.get("properties", {}).items()
@@ -123,7 +124,7 @@ def scenario_reference(schema: dict[str, Any]) -> str:
                 out.append(f"| `{field}` | {_cell(_type(prop))} | {_cell(unit)} | {_cell(_default(prop, field in required))}"
                            f" | {_cell(_bounds(prop))} | {_cell(prop['description'])} |")
             out.append("")
-            for example in model.get("examples", []):
+            for example in [examples[name]] if examples and name in examples else model.get("examples", []):
                 out += ["Example:", "", "```yaml", yaml.safe_dump(example, sort_keys=False, default_flow_style=None).strip(),
                         "```", ""]
     return "\n".join(out) + "\n"
@@ -142,9 +143,10 @@ def cli_reference(parser: argparse.ArgumentParser) -> str:
 
 def on_files(files: Files, config: Any) -> Files:
     from jettison.cli import parser
+    from scenario.descriptions import EXAMPLES
     from scenario.schema import Scenario
     try:
-        pages = {"reference/scenario.md": scenario_reference(Scenario.model_json_schema()),
+        pages = {"reference/scenario.md": scenario_reference(Scenario.model_json_schema(), EXAMPLES),
                  "reference/cli.md": cli_reference(parser())}
     except ValueError as exc:
         raise PluginError(str(exc)) from None
