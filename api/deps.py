@@ -126,9 +126,10 @@ async def document(request: Request) -> Document:
             raise ScenarioError([Problem("body", f"the body is not {what} document: {exc}")]) from None
     else:
         try:
-            doc = json.loads(text)
-        except (ValueError, RecursionError):
-            raise ScenarioError([Problem("body", "the body is not a JSON document")]) from None
+            doc = yamldoc.load_json(text)
+        except (ValueError, RecursionError) as exc:
+            why = str(exc) if str(exc).startswith("duplicate key") else ""
+            raise ScenarioError([Problem("body", "the body is not a JSON document" + (f": {why}" if why else ""))]) from None
     if not isinstance(doc, dict):
         raise ScenarioError([Problem("body", "must be a scenario document (a mapping of its sections)")])
     return Document(doc, lines)

@@ -23,6 +23,7 @@ from scipy.optimize import least_squares
 
 from campaign.columns import HISTORY_BODY_COLUMNS, history_columns
 from core.simulate import FAILED, simulate
+from scenario import files
 from scenario.compile import compile_scenario
 from scenario.paths import scalars, set_path, unit_of
 from scenario.problems import InputError, Problem
@@ -50,9 +51,17 @@ def read_measured(path: str | Path) -> Measured:
     where = f"measured file {path.name}"
     csv = path.suffix.lower() == ".csv"
     try:
+        files.regular(path)            # a pipe would block the reader, a device never end
         table: pa.Table = pacsv.read_csv(path) if csv else pq.read_table(path)
+    except files.Unusable as exc:
+        raise InputError([Problem(where, f"cannot be read: {exc.strerror}")]) from None
     except (OSError, pa.ArrowException) as exc:
         raise InputError([Problem(where, f"cannot be read as {'CSV' if csv else 'Parquet'}: {exc}")]) from None
+    twice = sorted({n for n in table.column_names if table.column_names.count(n) > 1})
+    if twice:
+        raise InputError([Problem(f"{where}: {n}", "is a column name given more than once") for n in twice])
+    if table.num_rows == 0:
+        raise InputError([Problem(where, "has no rows (a header only)")])
     cols = {}
     problems = []
     for name in table.column_names:

@@ -42,7 +42,7 @@ COMPILING = "compiling the simulation kernel (once per installation: about a min
 
 def _limits() -> dict[str, float]:
     from service.settings import Settings
-    return Settings().limits()
+    return Settings.from_env().limits()
 
 
 def example(name: str) -> Path:
@@ -233,7 +233,7 @@ def run(sc: Scenario | str | Path | Mapping[str, Any], out: str | Path | None = 
                                                         " Monte-Carlo campaigns; subset simulation runs its levels to"
                                                         " the criterion")])
     folder = Path(out or f"out/{sc.name}")
-    settings = Settings()
+    settings = Settings.from_env()
     if not (scheduler or os.environ.get("JETTISON_SCHEDULER")):
         warm()               # the local workers then load it from the cache in a second
     folder.mkdir(parents=True, exist_ok=True)

@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 from pathlib import Path
 
 from core import __version__ as VERSION
 from jettison import headline
 from scenario.problems import ScenarioError, Unreadable
+from service.settings import SettingsError
 
 # commands import what they need when they run: `jettison --help` and the client commands stay
 # light (no engine, no dask: tests/test_layers.py)
@@ -23,7 +25,30 @@ def load(path: str, samples: int | None = None, seed: int | None = None):
     the service would apply (``JETTISON_MAX_*``)."""
     from scenario.validation import load as load_scenario
     from service.settings import Settings
-    return load_scenario(path, samples=samples, seed=seed, **Settings().limits())
+    return load_scenario(path, samples=samples, seed=seed, **Settings.from_env().limits())
+
+
+class UsageError(Exception):
+    """A command line the command cannot act on (exit 2), said in one line."""
+
+
+def out_dir(path: str | Path, option: str = "--out") -> Path:
+    """The output folder, made if need be, or a :class:`UsageError` naming the option."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"{option} {path}: {exc.strerror or 'cannot be made'}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UsageError(f"{option} {path}: not writable")
+    return folder
+
+
+def campaign_id(text: str) -> str:
+    """A campaign id as the service gives them (32 hexadecimal characters), else :class:`UsageError`."""
+    if not re.fullmatch(r"[0-9a-f]{32}", text):
+        raise UsageError(f"{text!r} is not a campaign id (32 hexadecimal characters, as submit prints)")
+    return text
 
 
 def plural(n: int, word: str, words: str | None = None) -> str:
@@ -48,7 +73,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from jettison.analysis import simulate
 
-    nominal = simulate(load(args.scenario))
+    sc = load(args.scenario)
+    out_dir(args.out)
+    nominal = simulate(sc)
     written = nominal.write(args.out)
     row = nominal.samples.to_pylist()[0]
     units = json.loads(nominal.samples.schema.metadata[b"units"])
@@ -92,8 +119,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     sc = load(args.scenario)
     measured = read_measured(args.measured)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(args.out)
     print(f"nominal run of {sc.name!r} against {len(measured.channels)} measured channels, {len(measured.t)} times")
     for path in _comparison_out(sc, measured, compare(sc, measured), out, "nominal"):
         print(f"wrote {path}")
@@ -108,8 +134,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     sc = load(args.scenario)
     measured = read_measured(args.measured)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(args.out)
     cal = calibrate(sc, measured, args.param)
     units = {"parameter": "", "nominal": "", "fitted": "", "std_error": "", "unit": ""}
     meta = scenario_meta(sc, f"calibrate-{sc.name}")
@@ -135,6 +160,14 @@ def cmd_report(args: argparse.Namespace) -> int:
     if missing:
         print(f"jettison report: {folder} is not a finished campaign folder (no {', '.join(missing)})", file=sys.stderr)
         return USAGE_ERROR
+    import pyarrow.parquet as pq
+    for t in TABLES:
+        try:
+            rows = pq.read_metadata(folder / f"{t}.parquet").num_rows
+        except Exception as exc:          # noqa: BLE001 - any reader's error: the file is not a table
+            raise UsageError(f"{folder / (t + '.parquet')}: not a Parquet table ({type(exc).__name__})") from None
+        if t in ("samples", "summary") and rows == 0:
+            raise UsageError(f"{folder / (t + '.parquet')}: has no rows; {folder} is not a finished campaign")
     path = build(folder)
     print(f"wrote {path} and {len(list((folder / 'report').glob('*.png')))} figures in {folder / 'report'}")
     return 0
@@ -146,6 +179,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from jettison.progress import Bar
 
     sc = load(args.scenario, args.samples, args.seed)
+    out_dir(args.out or f"out/{sc.name}")
     done = run(sc, args.out, scheduler=args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
                ci_width=args.ci_width, on_progress=Bar())
     print(headline.text(sc.name, done.headline))
@@ -169,7 +203,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from api.app import create_app
     from service.settings import Settings
-    settings = Settings()
+    settings = Settings.from_env()
     for line in serve_banner(settings, args.host, args.port):
         print(line, file=sys.stderr, flush=True)
     uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
@@ -220,8 +254,8 @@ def _watch(client, cid: str) -> int:
 def cmd_status(args: argparse.Namespace) -> int:
     with _client(args) as client:
         if args.watch:
-            return _watch(client, args.id)
-        st = client.status(args.id)
+            return _watch(client, campaign_id(args.id))
+        st = client.status(campaign_id(args.id))
     p = st["progress"]
     print(f"campaign {st['id']} {st['name']!r}: {st['status']}, {p['done']}/{p['total']} samples, {p['failed']} failed"
           + (f": {st['error']}" if st.get("error") else ""))
@@ -232,14 +266,14 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 def cmd_download(args: argparse.Namespace) -> int:
     with _client(args) as client:
-        for path in client.download(args.id, args.out or f"out/{args.id}"):
+        for path in client.download(campaign_id(args.id), args.out or f"out/{args.id}"):
             print(path)
     return 0
 
 
 def cmd_cancel(args: argparse.Namespace) -> int:
     with _client(args) as client:
-        st = client.cancel(args.id)
+        st = client.cancel(campaign_id(args.id))
     print(f"campaign {st['id']}: {st['status']}" + (" (stops at its next chunk)" if st["status"] == "running" else ""))
     return 0
 
@@ -258,6 +292,17 @@ def cmd_examples(args: argparse.Namespace) -> int:
         (out / name).write_text(examples.path(name).read_text())
         print(out / name)
     return 0
+
+
+def width(text: str) -> float:
+    """An interval's width: a number in (0, 1] (nan and inf are not)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1], got {text}")
+    return value
 
 
 def positive(text: str) -> int:
@@ -304,7 +349,7 @@ def parser() -> argparse.ArgumentParser:
                    help="samples per task at most (default 1024; fewer where a chunk would hold over"
                         " JETTISON_CHUNK_MEMORY bytes, 256 MiB)")
     r.add_argument("--workers", type=positive, help="local cluster worker processes (default: one per core)")
-    r.add_argument("--ci-width", type=float, help="stop once the 95%% interval on P(recontact) is narrower than this")
+    r.add_argument("--ci-width", type=width, help="stop once the 95%% interval on P(recontact) is narrower than this")
     r.set_defaults(fn=cmd_run)
     sv = sub.add_parser("serve", help="run the REST service (settings from JETTISON_* variables)")
     sv.add_argument("--host", default="127.0.0.1")
@@ -345,7 +390,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.fn(args)
-    except Unreadable as exc:
+    except (Unreadable, UsageError, SettingsError) as exc:
         print(f"jettison {args.command}: {exc}", file=sys.stderr)
         return USAGE_ERROR
     except ScenarioError as exc:

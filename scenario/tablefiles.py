@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from scenario import files
 from scenario.problems import Problem, ScenarioError
 from scenario.schema import AERO_COEFFICIENTS, FLIGHT_AXES, POSE_AXES
 
@@ -29,6 +30,7 @@ def read_table(path: Path, allowed_axes: tuple[str, ...]) -> dict[str, Any]:
     """``{"axes": ..., "coefficients": ...}`` of a table file (TableError naming the problem)."""
     kind = "Parquet" if path.suffix.lower() in (".parquet", ".pq") else "CSV"
     try:
+        files.regular(path)            # a pipe would block the reader, a device never end
         df = pd.read_parquet(path) if kind == "Parquet" else pd.read_csv(path)
     except OSError as exc:
         raise TableError(f"cannot be read ({exc.strerror or 'I/O error'})") from None
@@ -75,6 +77,9 @@ def inline(doc: Any, base: Path) -> Any:
             if not isinstance(table, dict) or not isinstance(table.get("file"), str):
                 continue
             where = f"bodies[{i}].aero.{kind}.file"
+            if "\0" in table["file"]:
+                problems.append(Problem(where, "the file name holds a NUL character"))
+                continue
             path = (base / table["file"]).resolve()
             if not path.is_relative_to(base.resolve()):
                 problems.append(Problem(where, f"{table['file']}: outside the scenario's folder (tables are read from"

@@ -20,7 +20,7 @@ from pydantic import BaseModel, ValidationError
 
 from core import misalignment
 from core.propellant import dry_part
-from scenario import yamldoc
+from scenario import files, yamldoc
 from scenario.limits import Limits, size_problems
 from scenario.paths import path_problems
 from scenario.problems import Problem, ScenarioError, Unreadable, located
@@ -321,16 +321,14 @@ def load_document(path: str | Path, max_bytes: int = MAX_DOCUMENT_BYTES, lines: 
     """Parse a YAML or JSON scenario file, its aero table files inlined; ``lines`` (YAML), when
     given, receives the line of every field by its path."""
     try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise Unreadable(path, getattr(exc, "strerror", None) or "not a text file") from None
-    if len(text) > max_bytes:
-        raise ScenarioError([Problem("", f"{path} is over the size limit of {max_bytes} bytes")])
+        text = files.read_text(path, max_bytes)
+    except OSError as exc:
+        raise Unreadable(path, exc.strerror or "cannot be read") from None
     try:
-        doc = json.loads(text) if str(path).endswith(".json") else yamldoc.load(text, max_bytes, lines)
+        doc = yamldoc.load_json(text) if str(path).endswith(".json") else yamldoc.load(text, max_bytes, lines)
     except yamldoc.DocumentTooLarge as exc:
         raise ScenarioError([Problem("", f"cannot read {path}: {exc}")]) from None
-    except (yaml.YAMLError, json.JSONDecodeError, RecursionError) as exc:
+    except (yaml.YAMLError, ValueError, RecursionError) as exc:
         raise ScenarioError([Problem("", f"cannot parse {path}: {exc}")]) from None
     from scenario.tablefiles import inline  # pandas, only when a scenario is read from disk
     return inline(doc, Path(path).resolve().parent)

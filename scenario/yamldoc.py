@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import yaml
@@ -18,8 +19,37 @@ MAX_DEPTH = 64
 _EXPONENT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
 
 
+# Python refuses to turn more than this many digits into an int (a denial-of-service guard)
+MAX_DIGITS = 4300
+
+
+def too_long(digits: str) -> str:
+    """What a document gets for an integer Python will not convert: a string the schema refuses by
+    its field ("Input should be a valid number"), never a ValueError with no field."""
+    return f"<an integer of {len(digits.lstrip('+-'))} digits>"
+
+
 class _Loader(yaml.SafeLoader):
-    pass
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> object:
+        text = str(node.value).replace("_", "")
+        if len(text.lstrip("+-")) > MAX_DIGITS:
+            return too_long(text)
+        return super().construct_yaml_int(node)
+
+    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict:
+        # a key given twice is refused with its line, instead of the last one silently winning
+        if isinstance(node, yaml.MappingNode):
+            seen: set = set()
+            for key_node, _ in node.value:
+                if isinstance(key_node, yaml.ScalarNode):
+                    if key_node.value in seen:
+                        raise yaml.constructor.ConstructorError(
+                            None, None, f"duplicate key {key_node.value!r}", key_node.start_mark)
+                    seen.add(key_node.value)
+        return super().construct_mapping(node, deep)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 
 
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789."))
@@ -53,6 +83,21 @@ def load(text: str, max_bytes: int, lines: dict[str, int] | None = None) -> obje
         return loader.construct_document(node)
     finally:
         loader.dispose()
+
+
+def load_json(text: str) -> object:
+    """A JSON document, with a key given twice refused (``ValueError`` naming it) and an integer
+    of more digits than Python converts given to the schema to refuse by its field."""
+    def pairs(items: list[tuple[str, object]]) -> dict:
+        out: dict = {}
+        for key, value in items:
+            if key in out:
+                raise ValueError(f"duplicate key {key!r}")
+            out[key] = value
+        return out
+
+    return json.loads(text, object_pairs_hook=pairs,
+                      parse_int=lambda digits: too_long(digits) if len(digits.lstrip("-")) > MAX_DIGITS else int(digits))
 
 
 def _lines(node: yaml.Node, path: str, out: dict[str, int]) -> None:

@@ -76,9 +76,9 @@ class Client:
                  report: bool = True) -> list[Path]:
         """Stream each table to ``out/<table>.parquet`` (temporary name, then rename), then the
         campaign's ``report.html`` (drawn by the server on first request); an optional table the
-        campaign does not hold (404) is skipped."""
+        campaign does not hold (404) is skipped. ``out`` is made only once the server answers with
+        a table."""
         out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
         written = []
         names = [f"{t}.parquet" for t in tables] + (["report.html"] if report else [])
         optional = {f"{t}.parquet" for t in OPTIONAL_TABLES}
@@ -92,6 +92,7 @@ class Client:
                 if r.status_code >= 400:
                     r.read()
                     self._check(r)
+                out.mkdir(parents=True, exist_ok=True)        # only once the server has the campaign
                 with open(tmp, "wb") as f:
                     for block in r.iter_bytes():
                         f.write(block)

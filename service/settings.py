@@ -4,8 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class SettingsError(ValueError):
+    """A ``JETTISON_*`` variable the settings refuse, each named with what was wrong."""
 
 
 class Settings(BaseSettings):
@@ -30,6 +34,16 @@ class Settings(BaseSettings):
     dask_tls_ca_file: Path | None = Field(None, description="CA certificate the cluster's certificates are signed by")
     dask_tls_cert: Path | None = Field(None, description="this client's certificate")
     dask_tls_key: Path | None = Field(None, description="this client's private key")
+
+    @classmethod
+    def from_env(cls) -> Settings:
+        """The settings of the environment; :class:`SettingsError` naming each variable at fault."""
+        try:
+            return cls()
+        except ValidationError as exc:
+            lines = [f"JETTISON_{'_'.join(str(p) for p in e['loc']).upper()}: {e['msg']}"
+                     + (f" (got {e['input']!r})" if isinstance(e.get("input"), str) else "") for e in exc.errors()]
+            raise SettingsError("invalid settings:\n" + "\n".join(f"  {line}" for line in lines)) from None
 
     def limits(self) -> dict[str, float]:
         """The limits every reader of a scenario applies (``scenario.validation.validate``)."""

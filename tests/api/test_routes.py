@@ -290,3 +290,15 @@ def test_a_yaml_body_is_read_as_the_command_line_reads_a_file(api):
     assert r.status_code == 422 and r.json()["problems"][0]["field"] == "query.samples"
     r = api.post("/campaigns", content=b"a: [", headers={**AUTH, "content-type": "application/yaml"})
     assert r.status_code == 422 and r.json()["problems"][0]["field"] == "body"
+
+
+def test_a_huge_integer_and_a_repeated_key_are_named_in_a_body(api):
+    import json
+    text = json.dumps(kickoff_campaign(samples=10)).replace('"samples": 10', '"samples": ' + "9" * 5000)
+    r = api.post("/campaigns", content=text, headers={**AUTH, "content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["problems"][0]["field"] == "sampling.samples"
+    assert "an integer of 5000 digits" in r.json()["problems"][0]["message"]
+    r = api.post("/scenarios/validate", content='{"name": "a", "name": "b"}',
+                 headers={**AUTH, "content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["problems"] == [
+        {"field": "body", "message": "the body is not a JSON document: duplicate key 'name'"}]

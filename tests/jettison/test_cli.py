@@ -172,3 +172,50 @@ def test_warmup_finds_the_compiled_kernel(capsys):
     assert compiled() and f"cached in {cache_dir()}" in out.out
     # compiled here already (the suite's earlier tests) or by this call: announced either way
     assert "simulation kernel" in out.err and "done in" in out.err
+
+
+@pytest.mark.parametrize("variable, value, text", [
+    ("JETTISON_MAX_SAMPLES", "0", "JETTISON_MAX_SAMPLES: Input should be greater than or equal to 1 (got '0')"),
+    ("JETTISON_MAX_STEPS", "abc", "JETTISON_MAX_STEPS: Input should be a valid integer"),
+    ("JETTISON_MAX_WORK", "nan", "JETTISON_MAX_WORK: Input should be greater than 0 (got 'nan')"),
+    ("JETTISON_CHUNK_MEMORY", "1", "JETTISON_CHUNK_MEMORY: Input should be greater than or equal to 1048576"),
+])
+def test_a_bad_setting_is_named_with_exit_2(monkeypatch, capsys, variable, value, text):
+    monkeypatch.setenv(variable, value)
+    assert main(["validate", str(examples.path("stage_skirt.yaml"))]) == 2
+    assert text in capsys.readouterr().err
+
+
+def test_output_folders_and_ids_are_checked_before_anything_is_written(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(examples.path("stage_skirt.yaml")), "--out", "/dev/null/x"]) == 2
+    assert "jettison simulate: --out /dev/null/x: Not a directory" in capsys.readouterr().err
+    for command in ("status", "download", "cancel"):
+        assert main([command, "../../escaped-dir", "--server", "http://127.0.0.1:9"]) == 2
+        assert "'../../escaped-dir' is not a campaign id" in capsys.readouterr().err
+    assert not (tmp_path.parent.parent / "escaped-dir").exists() and not list(tmp_path.iterdir())
+
+
+def test_report_on_a_folder_of_empty_tables_says_so(tmp_path, capsys):
+    from campaign.folder import TABLES
+    for t in TABLES:
+        (tmp_path / f"{t}.parquet").write_bytes(b"")
+    assert main(["report", str(tmp_path)]) == 2
+    assert f"{tmp_path / 'inputs.parquet'}: not a Parquet table" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "0", "-0.1", "1.5", "abc"])
+def test_ci_width_must_be_a_width(value, capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["run", str(examples.path("stage_skirt.yaml")), "--ci-width", value])
+    assert done.value.code == 2 and "--ci-width: must be a number in (0, 1]" in capsys.readouterr().err
+
+
+def test_a_measured_file_with_a_header_only_or_a_column_twice_is_named(tmp_path, capsys):
+    (tmp_path / "header.csv").write_text("t,x.vehicle\n")
+    (tmp_path / "twice.csv").write_text("t,x.vehicle,x.vehicle\n0,0,0\n0.1,1,1\n")
+    for name, text in (("header.csv", "has no rows (a header only)"),
+                       ("twice.csv", "x.vehicle: is a column name given more than once")):
+        assert main(["compare", str(examples.path("ground_test.yaml")), str(tmp_path / name),
+                     "--out", str(tmp_path / "o")]) == 2
+        assert text in capsys.readouterr().err

@@ -115,3 +115,60 @@ def test_a_count_may_be_an_integral_float_but_not_a_fraction_a_boolean_or_a_stri
         doc["sampling"] = {"samples": bad}
         with pytest.raises(ScenarioError, match="sampling.samples"):
             validate(doc)
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".json"])
+def test_an_integer_python_will_not_convert_is_refused_by_its_field(tmp_path, suffix):
+    """A 5000-digit integer is over Python's conversion limit (4300 digits): a ValueError with no
+    field, once; now the field that holds it is named."""
+    import json
+    doc = two_bodies()
+    text = (json.dumps(doc) if suffix == ".json" else yaml.safe_dump(doc, sort_keys=False)).replace(
+        "1000.0", "9" * 5000, 1)
+    path = tmp_path / f"s{suffix}"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as err:
+        load(path)
+    (problem,) = err.value.problems
+    assert problem.path == "bodies[0].mass" and "an integer of 5000 digits" in problem.message
+
+
+@pytest.mark.parametrize("suffix, text, key", [
+    (".yaml", "name: a\nsimulation: {t_end: 1, dt: 0.1}\nname: b\n", "name"),
+    (".yaml", "name: a\nsimulation:\n  t_end: 1\n  dt: 0.1\n  dt: 0.2\n", "dt"),
+    (".json", '{"name": "a", "simulation": {"t_end": 1, "dt": 0.1, "t_end": 2}}', "t_end"),
+])
+def test_a_key_given_twice_is_refused_by_name(tmp_path, suffix, text, key):
+    path = tmp_path / f"s{suffix}"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=f"duplicate key '{key}'"):
+        load(path)
+
+
+def test_pipes_and_devices_are_not_read(tmp_path, capsys):
+    """A FIFO would block the reader forever and /dev/zero never end: refused before any read."""
+    import os
+    os.mkfifo(tmp_path / "pipe.yaml")
+    start = time.monotonic()
+    for path, kind in ((tmp_path / "pipe.yaml", "a pipe"), ("/dev/zero", "a device or socket"), (tmp_path, "a folder")):
+        assert main(["validate", str(path)]) == 2
+        assert f"cannot read {path}: not a regular file ({kind})" in capsys.readouterr().err
+    assert time.monotonic() - start < 5
+
+
+def test_a_table_file_that_is_a_pipe_or_holds_a_nul_is_named(tmp_path):
+    import os
+    doc = two_bodies()
+    doc["bodies"][1]["aero"] = {"reference": {"area": 1.0, "length": 1.0, "moment_point": [0, 0, 0]},
+                                "free": {"file": "pipe.csv"}}
+    os.mkfifo(tmp_path / "pipe.csv")
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ScenarioError) as err:
+        load(tmp_path / "s.yaml")
+    assert err.value.problems[0].path == "bodies[1].aero.free.file"
+    assert "not a regular file (a pipe)" in err.value.problems[0].message
+    doc["bodies"][1]["aero"]["free"]["file"] = "a\0b.csv"
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ScenarioError) as err:
+        load(tmp_path / "s.yaml")
+    assert err.value.problems[0].path == "bodies[1].aero.free.file" and "NUL" in err.value.problems[0].message
