@@ -30,7 +30,7 @@ from campaign.statistics import SUMMARY_COLUMNS, abs_ranks, clopper_pearson, des
 from campaign.subset import Estimate
 from scenario.schema import Scenario
 
-PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "levels")
+PROBABILITY_COLUMNS = ("event", "k", "n", "p", "ci_low", "ci_high", "method", "levels", "converged")
 # the statistics read their columns in groups of at most this many bytes: one read per column
 # cost 0.4 s of a 10^4-sample campaign's 0.65 s of tables (opening the file is most of a read),
 # and all of them at once would be 8 GB at 10^7 samples and 100 metrics
@@ -143,10 +143,10 @@ def probabilities(sc: Scenario, samples: Path, scope: int | None = None,
     for name, hit in events(sc, samples, scope).items():
         k, n = int(hit.sum()), len(hit)
         lo, hi = clopper_pearson(k, n)
-        values = (name, k, n, k / n if n else np.nan, float(lo), float(hi), "mc", 1)
+        values = (name, k, n, k / n if n else np.nan, float(lo), float(hi), "mc", 1, True)
         if name == "recontact" and estimate is not None:
             e = estimate
-            values = (name, e.hits, e.simulations, e.p, e.ci_low, e.ci_high, "subset", e.levels)
+            values = (name, e.hits, e.simulations, e.p, e.ci_low, e.ci_high, "subset", e.levels, e.converged)
         for c, v in zip(rows, values, strict=True):
             rows[c].append(v)
     return rows, {c: "" for c in rows}
@@ -201,7 +201,7 @@ def summary_and_sensitivity(inputs: Path, samples: Path, scope: int | None = Non
 
 
 def _event(row: dict) -> dict[str, Any]:
-    return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high", "method", "levels")}
+    return {k: row.get(k) for k in ("k", "n", "p", "ci_low", "ci_high", "method", "levels", "converged")}
 
 
 def headline(sc: Scenario, out: Path) -> dict[str, Any]:
@@ -249,7 +249,7 @@ def write_statistics(sc: Scenario, out: Path, meta: dict[str, str], scope: int |
     (summ, sens), (prob, _) = both.result(), probs.result()
     types = {"n": pa.int64(), "n_failed": pa.int64(), "k": pa.int64(), "abs_rank": pa.int64(),
              "metric": pa.string(), "unit": pa.string(), "event": pa.string(), "input": pa.string(),
-             "method": pa.string(), "levels": pa.int64()}
+             "method": pa.string(), "levels": pa.int64(), "converged": pa.bool_()}
     for name, cols in (("summary", summ), ("probabilities", prob), ("sensitivity", sens)):
         parquet.write(out / f"{name}.parquet", parquet.table(cols, {c: "" for c in cols}, meta,
                                                              {c: t for c, t in types.items() if c in cols}))

@@ -54,12 +54,16 @@ def run(plan: Plan, out: Path, chunk_size: int, watch: Watch) -> tuple[Estimate,
     xi = plan.design.normal_scores(ids)
     covs: list[float] = []
     hits: np.ndarray = g < target
+    level0_hits = int(np.sum(hits))
     lengths: np.ndarray | None = None
     simulations = lv.samples
-    for level in range(1, subset.MAX_LEVELS):
+    for level in range(1, subset.MAX_LEVELS + 1):
         nxt = subset.threshold(g, ids, lv, target)
         if nxt is None:
             break
+        if level == subset.MAX_LEVELS:          # a further level is needed, and none is allowed
+            watch.progress.level = watch.progress.threshold = None
+            return subset.unconverged(level0_hits, lv, level, simulations), used
         b, seeds = nxt
         covs.append(subset.level0_cov(lv) if lengths is None else subset.level_cov(_per_chain(g <= b, lengths), lengths))
         watch.progress.level, watch.progress.threshold = level, b

@@ -142,7 +142,10 @@ def _not_drawn(kind: str, names: list[str]) -> str:
 def _event_text(e: dict) -> str:
     how = (f"subset simulation, {e['n']} simulations, {e['levels']} levels" if e.get("method") == "subset"
            else f"{e['k']}/{e['n']}")
-    return f"{fmt(e['p'])} ({how}), 95% CI [{fmt(e['ci_low'])}, {fmt(e['ci_high'])}]"
+    interval = f"95% CI [{fmt(e['ci_low'])}, {fmt(e['ci_high'])}]"
+    if e.get("converged") is False:
+        return f"not estimated: {how} did not reach the criterion; level 0 alone gives {interval}"
+    return f"{fmt(e['p'])} ({how}), {interval}"
 
 
 def headline_rows(sc: Scenario, head: dict, joints: list[str] | None = None) -> list[tuple[str, str]]:

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from campaign.statistics import clopper_pearson
+
 SUBSET_KEY = 2**32 - 4
 MAX_LEVELS = 30          # P = p0^30 (1e-30 at p0 = 0.1) is far below any requirement
 Z95 = 1.959963984540054
@@ -140,6 +142,16 @@ class Estimate:
     levels: int          # sampling levels, level 0 included
     simulations: int
     hits: int            # samples below the target at the last level
+    converged: bool = True
+
+
+def unconverged(level0_hits: int, levels: Levels, n_levels: int, simulations: int) -> Estimate:
+    """``MAX_LEVELS`` levels without reaching the target: the product of the levels' fractions is
+    no estimate then (chains that no longer move go on halving it at p0 = 0.5), so P is unknown
+    (nan) and its interval is the Clopper-Pearson one of level 0, the plain Monte Carlo the
+    levels started from: the precision the campaign has, not one it lacks."""
+    lo, hi = clopper_pearson(level0_hits, levels.samples)
+    return Estimate(float("nan"), float("inf"), float(lo), float(hi), n_levels, simulations, level0_hits, False)
 
 
 def estimate(level_covs: list[float], levels: Levels, last_hits: np.ndarray, last_lengths: np.ndarray | None,

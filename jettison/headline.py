@@ -27,9 +27,15 @@ def text(name: str, head: dict[str, Any]) -> str:
     if head.get("clearance_pairs", 1) == 0:
         lines.append("  recontact: not monitored (the scenario has no clearance pairs)")
     else:
+        below = head.get("min_clearance", 0.0)
         how = (f"subset simulation: {r['n']} simulations, {r['levels']} levels" if r.get("method") == "subset"
                else f"{r['k']}/{r['n']}")
-        lines.append(f"  P(recontact < {head.get('min_clearance', 0.0):g} m)  {fmt(r['p'])}  ({how}), {interval(r)}")
+        if r.get("converged") is False:
+            lines.append(f"  P(recontact < {below:g} m)  not estimated: subset simulation did not reach clearance"
+                         f" < {below:g} m in {r['levels']} levels ({r['n']} simulations); its level 0 alone gives"
+                         f" {interval(r)}")
+        else:
+            lines.append(f"  P(recontact < {below:g} m)  {fmt(r['p'])}  ({how}), {interval(r)}")
         lines.append(f"  clearance_min  p0.135 {fmt(c['p0_135'])} m   p50 {fmt(c['p50'])} m   min {fmt(c['min'])} m")
     for joint, loads in head["joint_loads_3sigma"].items():
         lines.append(f"  3-sigma (p99.865) {joint}: force {amount(loads.get('joint_force_p99_865'), 'N')},"

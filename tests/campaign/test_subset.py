@@ -151,3 +151,24 @@ def test_command_line_headline_and_report_show_the_estimate_and_the_indices(tmp_
     assert f"subset simulation, {r['n']} simulations, {r['levels']} levels" in page
     assert 'id="sobol_clearance_min"' in page and 'id="sensitivity_clearance_min"' in page
     assert main(["run", str(path), "--ci-width", "0.1", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_levels_that_never_reach_the_criterion_say_so_and_claim_no_precision(tmp_path, capsys):
+    """The gap is bounded (uniform within 5 cm of 1 m) and the criterion 0.5 m: no level can reach
+    it. After MAX_LEVELS levels the product of the levels' fractions (0.5^29 here) would claim
+    P < 1e-9; the campaign says it did not converge, reports no estimate, and keeps the interval
+    of its level 0 (Clopper-Pearson with 0 of 10: [0, 1 - 0.025^(1/10)])."""
+    doc = sphere_gap(5.0, samples=10, seed=2)
+    doc["criteria"]["min_clearance"] = 0.5
+    doc["dispersions"][0] = {"target": "bodies.b.geometry.s.center[0]", "distribution": "uniform",
+                             "low": -0.05, "high": 0.05}
+    doc["sampling"]["p0"] = 0.5
+    head = driver.run(validate(doc), tmp_path, InProcess(), chunk_size=512)
+    r = recontact(tmp_path)
+    assert r["converged"] is False and r["levels"] == subset.MAX_LEVELS and np.isnan(r["p"])
+    assert r["ci_low"] == 0.0 and r["ci_high"] == pytest.approx(1 - 0.025 ** (1 / 10), rel=1e-12)
+    assert all(x["converged"] for x in pq.read_table(tmp_path / "probabilities.parquet").to_pylist()
+               if x["event"] != "recontact")
+    from jettison.headline import text
+    said = text("sphere-gap", head)
+    assert f"did not reach clearance < 0.5 m in {subset.MAX_LEVELS} levels" in said and "0.3085" in said
