@@ -25,7 +25,7 @@ def create_app(settings: Settings | None = None, client=None) -> FastAPI:
     async def lifespan(app: FastAPI):
         from workers.cluster import connect
         with ExitStack() as stack:
-            store = Store(Path(settings.data_dir) / "jettison.sqlite")
+            store = Store(Path(settings.data_dir) / "jettison.sqlite", campaigns=Path(settings.data_dir) / "campaigns")
             stack.callback(store.close)
             app.state.client = client or stack.enter_context(connect(settings.scheduler, settings.workers,
                                                                                       settings.dask_tls))

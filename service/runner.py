@@ -22,7 +22,7 @@ from pathlib import Path
 from campaign import driver
 from scenario.validation import validate
 from service.lifecycle import Action, Compute, Event, InvalidTransition, Release, Status
-from service.offload import Offload
+from service.offload import Offload, OffloadError
 from service.settings import Settings
 from service.store import NotFound, Store
 from workers.cluster import Executor
@@ -30,20 +30,38 @@ from workers.cluster import Executor
 log = logging.getLogger("jettison.runner")
 
 
-# faults of the machine, not of the scenario: the campaign fails, and is retried at the next start
-NO_SPACE = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+# faults of the machine, not of the scenario: the campaign fails with the reason, and is retried
+# at the next start (its chunks on disk are kept and verified)
+FAULTS = {
+    "out of disk space": (frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG}), "No space left on device"),
+    "out of resources (files, processes or memory)": (frozenset({errno.EMFILE, errno.ENFILE, errno.EAGAIN,
+                                                                  errno.ENOMEM}), "Too many open files"),
+    "the data folder is not writable": (frozenset({errno.EROFS, errno.EACCES, errno.EPERM}), "Read-only file system"),
+}
+# how often a finished campaign's tables are drawn again when the child process drawing them dies
+OFFLOAD_TRIES = 3
+
+
+def machine_fault(exc: BaseException | None) -> str | None:
+    """Which fault of the machine ``exc`` (or what caused it) is, as the OS, pyarrow or SQLite
+    report it, or None for a fault of the campaign itself."""
+    while exc is not None:
+        if isinstance(exc, MemoryError):
+            return "out of resources (files, processes or memory)"
+        if isinstance(exc, OffloadError):
+            return "its statistics process died"
+        if isinstance(exc, sqlite3.Error) and getattr(exc, "sqlite_errorcode", None) == sqlite3.SQLITE_FULL:
+            return "out of disk space"
+        for what, (numbers, text) in FAULTS.items():
+            if isinstance(exc, OSError) and (exc.errno in numbers or text in str(exc)):
+                return what
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def out_of_space(exc: BaseException | None) -> bool:
-    """Whether ``exc`` (or what caused it) is a full disk, quota or file-size limit, as the OS,
-    pyarrow or SQLite report it."""
-    while exc is not None:
-        if isinstance(exc, OSError) and (exc.errno in NO_SPACE or "No space left on device" in str(exc)):
-            return True
-        if isinstance(exc, sqlite3.Error) and getattr(exc, "sqlite_errorcode", None) == sqlite3.SQLITE_FULL:
-            return True
-        exc = exc.__cause__ or exc.__context__
-    return False
+    """Whether ``exc`` (or what caused it) is a full disk, quota or file-size limit."""
+    return machine_fault(exc) == "out of disk space"
 
 
 def campaign_dir(settings: Settings, cid: str) -> Path:
@@ -67,8 +85,8 @@ class Runner:
             self.apply(c.id, Event.requeue)
             log.info("requeued campaign %s left running", c.id)
         for c in self.store.to_retry():
+            log.info("requeued campaign %s, failed on a fault of the machine (%s)", c.id, c.error)
             self.apply(c.id, Event.retry, error=None, finished_at=None, retry_on_start=0)
-            log.info("requeued campaign %s, failed on a full disk", c.id)
         self._thread.start()
 
     def problem(self) -> str | None:
@@ -177,7 +195,7 @@ class Runner:
             fields["headline"] = driver.run(
                 sc, campaign_dir(self.settings, cid), self._active[cid], chunk_size=self.settings.chunk_size,
                 chunk_memory=self.settings.chunk_memory,
-                campaign_id=cid, should_stop=lambda: self._should_stop(cid), offload=self.offload,
+                campaign_id=cid, should_stop=lambda: self._should_stop(cid), offload=self._offload_retried,
                 on_progress=lambda p: self.store.progress(cid, p.done, p.failed, p.total),
                 on_chunk=lambda a, b, n_ok, n_failed: self.store.chunk_done(cid, a, b, n_ok, n_failed))
         except driver.Cancelled:
@@ -185,8 +203,8 @@ class Runner:
         except Exception as exc:                   # noqa: BLE001 - recorded on the campaign, not raised
             log.exception("campaign %s failed", cid)
             event, fields = Event.fail, {"error": f"{type(exc).__name__}: {exc}"}
-            if out_of_space(exc):
-                fields["error"] += " (out of disk space: retried when the service restarts)"
+            if (fault := machine_fault(exc)) is not None:
+                fields["error"] += f" ({fault}: retried when the service restarts)"
                 fields["retry_on_start"] = 1
         if self._stopping.is_set():                # left running: the next start resumes it
             return
@@ -197,6 +215,18 @@ class Runner:
             with self._lock:
                 self._unrecorded[cid] = (event, fields)
             self.dispatch(cid, Release())
+
+    def _offload_retried(self, fn, *args):
+        """The offloaded job (a finished campaign's tables), again when its process dies (the OOM
+        killer, an operator's kill), up to ``OFFLOAD_TRIES`` times: its inputs are on disk."""
+        for attempt in range(1, OFFLOAD_TRIES + 1):
+            try:
+                return self.offload(fn, *args)
+            except OffloadError:
+                if attempt == OFFLOAD_TRIES or self._stopping.is_set():
+                    raise
+                log.warning("%s died in its process; running it again (%d of %d)", getattr(fn, "__name__", fn),
+                            attempt + 1, OFFLOAD_TRIES)
 
     def _remove(self, cid: str) -> None:
         with self._lock:

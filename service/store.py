@@ -12,6 +12,7 @@ import json
 import os
 import sqlite3
 import threading
+import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -120,9 +121,12 @@ class Store:
     WAL is in the OS's hands); only a power loss can take the last commits.
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, campaigns: str | Path | None = None):
+        """``campaigns``: the folder the campaigns' files go to, probed as :meth:`problem` says."""
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         self.path = str(path)
+        self.campaigns = None if campaigns is None else Path(campaigns)
+        self._probed: tuple[float, str | None] = (-1.0, None)     # (when, what the last probe found)
         self._local = threading.local()
         self._all: list[sqlite3.Connection] = []
         self._guard = threading.Lock()
@@ -134,14 +138,34 @@ class Store:
         self._inode = os.stat(self.path).st_ino
 
     def problem(self) -> str | None:
-        """Why the database cannot keep what it is given, or None. SQLite goes on writing to a file
-        deleted or replaced under it, and those commits are gone at the next start."""
+        """Why the database cannot keep what it is given, or the campaigns' folder take their
+        files, or None. SQLite goes on writing to a file deleted or replaced under it, and those
+        commits are gone at the next start; a campaign accepted into a read-only folder would fail."""
         try:
             if os.stat(self.path).st_ino != self._inode:
                 return f"the database {self.path} was replaced while the service ran"
         except OSError:
             return f"the database {self.path} is gone"
-        return None
+        return self._writable()
+
+    def _writable(self, every: float = 1.0) -> str | None:
+        """A file made and removed in the campaigns' folder, at most once per ``every`` seconds."""
+        if self.campaigns is None:
+            return None
+        when, found = self._probed
+        if time.monotonic() - when < every:
+            return found
+        probe = self.campaigns / f".probe-{os.getpid()}-{threading.get_ident()}"
+        try:
+            self.campaigns.mkdir(parents=True, exist_ok=True)
+            with open(probe, "wb") as f:
+                f.write(b"0")
+            probe.unlink()
+            found = None
+        except OSError as exc:
+            found = f"the campaigns folder {self.campaigns} cannot be written: {exc.strerror or exc}"
+        self._probed = (time.monotonic(), found)
+        return found
 
     def _conn(self) -> sqlite3.Connection:
         conn = getattr(self._local, "conn", None)
