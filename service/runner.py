@@ -75,12 +75,16 @@ class Runner:
         self.offload = Offload(settings.offload_jobs)   # statistics and reports, out of this process
         self._active: dict[str, Executor] = {}    # the campaigns holding a slot, and their chunks
         self._unrecorded: dict[str, tuple[Event, dict]] = {}   # outcomes the database refused, retried
+        self.recovered: list[str] = []            # campaigns registered again from their folders at start
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="dispatcher", daemon=True)
 
     def start(self) -> None:
+        self.recovered = self.store.adopt()         # folders whose campaigns the database lost
+        for cid in self.recovered:
+            log.warning("campaign %s recovered from its folder: the database did not have it", cid)
         for c in self.store.with_status(Status.running):
             self.apply(c.id, Event.requeue)
             log.info("requeued campaign %s left running", c.id)

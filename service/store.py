@@ -9,7 +9,9 @@ service reports and what it resumes from. Every status change goes through
 from __future__ import annotations
 
 import json
+import logging
 import os
+import shutil
 import sqlite3
 import threading
 import time
@@ -23,6 +25,8 @@ from typing import Any
 
 from campaign.folder import tables
 from service.lifecycle import FINISHED, Action, Event, Status, transition
+
+log = logging.getLogger("jettison.store")
 
 SCHEMA = """
 create table if not exists campaigns (
@@ -107,6 +111,14 @@ class Campaign:
 LISTED = ("id, name, status, null as request, request_sha256, total, done, failed, created_at, started_at, "
           "finished_at, headline, error, cancel_requested, json_extract(request, '$.sensitivity') is not null "
           "as sensitivity")
+
+
+def _headline(folder: Path) -> str | None:
+    """The headline a finished campaign wrote beside its tables (``headline.json``), as stored."""
+    try:
+        return json.dumps(json.loads((folder / "headline.json").read_text()))
+    except (OSError, ValueError):
+        return None
 
 
 def now() -> str:
@@ -222,10 +234,77 @@ class Store:
                         raise IdempotencyConflict(f"Idempotency-Key {idempotency_key!r} was used for a different request")
                     return Campaign.of(row), False
             cid = uuid.uuid4().hex
+            record = {"id": cid, "name": name, "request": request, "request_sha256": request_sha256,
+                      "idempotency_key": idempotency_key, "total": total, "created_at": now(), "status": Status.queued}
             db.execute("insert into campaigns (id, name, status, request, request_sha256, idempotency_key, total,"
                              " created_at) values (?, ?, ?, ?, ?, ?, ?, ?)",
-                             (cid, name, Status.queued, json.dumps(request), request_sha256, idempotency_key, total, now()))
+                       (cid, name, Status.queued, json.dumps(request), request_sha256, idempotency_key, total,
+                        record["created_at"]))
+            self._write_record(record)       # before the commit: no accepted campaign without its record
         return self.get(cid), True
+
+    # -- each campaign's own record, beside its files: a lost or emptied database is rebuilt from them
+
+    RECORD = "campaign.json"
+
+    def _write_record(self, record: dict[str, Any]) -> None:
+        if self.campaigns is None:
+            return
+        folder = self.campaigns / record["id"]
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / f".{self.RECORD}.tmp"
+            tmp.write_text(json.dumps(record))
+            os.replace(tmp, folder / self.RECORD)
+        except OSError as exc:
+            raise Unavailable(f"the campaign's record cannot be written in {folder}: {exc.strerror or exc}") from None
+
+    def _mark_record(self, cid: str, **fields: Any) -> None:
+        """The record's status (and error) once a campaign finishes or is deleted; best effort (the
+        database has it, and an unfinished record only means a rerun from the chunks on disk)."""
+        if self.campaigns is None:
+            return
+        path = self.campaigns / cid / self.RECORD
+        try:
+            record = json.loads(path.read_text())
+            self._write_record({**record, **fields})
+        except (OSError, ValueError, Unavailable):
+            log.warning("campaign %s: its record could not be updated", cid)
+
+    def adopt(self) -> list[str]:
+        """Register the campaigns whose folders have a record the database does not know (a lost
+        WAL, an emptied or replaced database); returns their ids. A finished one whose tables are on
+        disk keeps its outcome; the others are queued again and resume from their chunks."""
+        if self.campaigns is None or not self.campaigns.is_dir():
+            return []
+        known = {r["id"] for r in self._conn().execute("select id from campaigns")}
+        adopted = []
+        for path in sorted(self.campaigns.glob(f"*/{self.RECORD}")):
+            try:
+                record = json.loads(path.read_text())
+                cid = record["id"]
+            except (OSError, ValueError, KeyError, TypeError):
+                log.warning("%s is not a campaign record; left alone", path)
+                continue
+            if cid in known or cid != path.parent.name:
+                continue
+            if record.get("status") == "deleted":
+                shutil.rmtree(path.parent, ignore_errors=True)
+                continue
+            status = record.get("status", Status.queued)
+            if status == Status.succeeded and not (path.parent / "samples.parquet").is_file():
+                status = Status.queued
+            if status not in (Status.succeeded, Status.failed, Status.cancelled):
+                status = Status.queued
+            with self._tx() as db:
+                db.execute("insert into campaigns (id, name, status, request, request_sha256, idempotency_key, total,"
+                           " created_at, error, headline) values (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                           (cid, record["name"], status, json.dumps(record["request"]), record["request_sha256"],
+                            record.get("idempotency_key"), record["total"], record["created_at"], record.get("error"),
+                            _headline(path.parent) if status == Status.succeeded else None))
+            log.warning("campaign %s was not in the database: registered again from its folder (%s)", cid, status)
+            adopted.append(cid)
+        return adopted
 
     def get(self, cid: str, deleted: bool = False) -> Campaign:
         """The campaign ``cid`` (NotFound); ``deleted=True`` also finds one marked for deletion."""
@@ -250,7 +329,10 @@ class Store:
         """Move a campaign through the lifecycle, stamping its timings; returns it and the actions."""
         with self._tx() as db:
             actions = self._apply(db, cid, event, fields)
-        return self.get(cid, deleted=True), actions
+        c = self.get(cid, deleted=True)
+        if c.status in FINISHED:
+            self._mark_record(cid, status=c.status, error=c.error)
+        return c, actions
 
     def _apply(self, db: sqlite3.Connection, cid: str, event: Event, fields: dict[str, Any]) -> tuple[Action, ...]:
         row = db.execute("select status from campaigns where id = ?", (cid,)).fetchone()
@@ -297,6 +379,7 @@ class Store:
     def mark_deleted(self, cid: str) -> None:
         with self._tx() as db:
             db.execute("update campaigns set deleted = 1, cancel_requested = 1 where id = ?", (cid,))
+        self._mark_record(cid, status="deleted")
 
     def purge(self, cid: str) -> None:
         with self._tx() as db:

@@ -128,3 +128,35 @@ def test_submit_poll_download_and_survive_a_worker_and_a_service_kill(tmp_path, 
     assert client.wait(cid4, every=0.2)["status"] == "succeeded"
     client.download(cid4, tmp_path / "dl4", tables=("samples",))
     assert pq.read_table(tmp_path / "dl4" / "samples.parquet").equals(reference4)
+
+
+@pytest.mark.parametrize("damage", ["wal lost", "database emptied"])
+def test_campaigns_the_database_lost_are_registered_again_from_their_folders(tmp_path, service, damage):
+    """SIGKILL, then the WAL and its index removed (what it held is lost) or the database emptied:
+    the restarted service finds the folders it does not know, says so in /healthz, and registers
+    them again, a finished campaign with its outcome, a running one resumed from its chunks."""
+    holder, client, _, (data_dir, addr, port) = service
+    done_doc = kickoff_campaign(samples=100, t_end=0.05, seed=11)
+    done = client.submit(done_doc)["id"]
+    assert client.wait(done, every=0.2)["status"] == "succeeded"
+    doc = kickoff_campaign(samples=600, t_end=0.1, seed=12)
+    reference = run_chunk(Plan.of(validate(doc)), 0, 600).samples
+    running = client.submit(doc)["id"]
+    wait_for_chunks(data_dir, running, 1)
+    holder["proc"].send_signal(signal.SIGKILL)
+    holder["proc"].wait()
+    db = data_dir / "jettison.sqlite"
+    if damage == "wal lost":
+        for suffix in ("-wal", "-shm"):
+            Path(f"{db}{suffix}").unlink(missing_ok=True)
+    else:
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{db}{suffix}").unlink(missing_ok=True)
+        db.write_bytes(b"")
+    holder["proc"] = serve(data_dir, addr, port)
+    health = httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=5).json()
+    assert health["status"] == "ok" and health["recovered"] >= 1 and "registered again" in health["detail"]
+    assert client.status(done)["status"] == "succeeded"
+    assert client.wait(running, every=0.2)["status"] == "succeeded"
+    client.download(running, tmp_path / "dl", tables=("samples",))
+    assert pq.read_table(tmp_path / "dl" / "samples.parquet").equals(reference)
