@@ -45,7 +45,9 @@ def connect(scheduler: str | None = None, n_workers: int | None = None,
     The local cluster runs one single-threaded worker process per core (the core holds the GIL
     between kernels, so processes, not threads, give parallel speed). It listens on the loopback
     interface only, its dashboard too (on a free port): a dask client runs any code on the workers, so a
-    scheduler reachable from elsewhere would be code execution without the API's token. An
+    scheduler reachable from elsewhere would be code execution without the API's token. It speaks
+    mutual TLS with a CA and certificate made in memory for it (``Security.temporary``), so a local
+    process without them (another user's) cannot connect either. An
     external cluster is reached with mutual TLS when ``tls`` names the CA, certificate and key
     files (``JETTISON_DASK_TLS_*``); its scheduler must then listen on ``tls://``.
 
@@ -87,9 +89,13 @@ def _connected(address: str | None, n_workers: int | None, tls: tuple[str | Path
             yield client
         return
     n = n_workers or os.cpu_count() or 1
+    # loopback keeps other machines out; TLS with a certificate made for this cluster alone keeps
+    # out the other users of this one, who could otherwise run code as the service's user
+    security = Security.temporary()
     with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                              protocol="tls://", security=security,
                                               dashboard_address="127.0.0.1:0", preload=[preload.__name__],
-                                              silence_logs=quiet) as cluster, Client(cluster) as client:
+                                              silence_logs=quiet) as cluster, Client(cluster, security=security) as client:
         client.register_plugin(Warm())
         yield client
 

@@ -124,3 +124,26 @@ def test_tls_settings_need_all_three_files(tmp_path):
     assert Settings(data_dir=tmp_path).dask_tls is None
     with pytest.raises(ValueError, match="missing JETTISON_DASK_TLS_KEY"):
         _ = Settings(data_dir=tmp_path, dask_tls_ca_file=tmp_path / "ca", dask_tls_cert=tmp_path / "c").dask_tls
+
+
+def test_the_local_cluster_refuses_a_local_process_without_its_certificate():
+    """Loopback keeps other machines out, not the other users of this one: the local cluster speaks
+    TLS with a certificate made for it alone, so a plain TCP client and a TLS client without the
+    certificate are refused, while the cluster's own client computes."""
+    from distributed import Client
+    with connect(n_workers=1) as client:
+        address = client.scheduler.address
+        assert address.startswith("tls://127.0.0.1:")
+        assert client.submit(sum, [1, 2]).result() == 3
+        with pytest.raises(Exception):         # noqa: B017 - dask raises OSError or TimeoutError by protocol
+            Client(address.replace("tls://", "tcp://"), timeout="3s")
+        port = port_of(address)
+        import ssl
+        ctx = ssl.create_default_context()
+        ctx.check_hostname, ctx.verify_mode = False, ssl.CERT_NONE      # accept any server, show no certificate
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=10) as raw, ctx.wrap_socket(raw) as conn:
+                conn.sendall(b"\0" * 8)
+                assert conn.recv(1) == b""
+        except (ssl.SSLError, ConnectionError):
+            pass
