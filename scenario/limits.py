@@ -4,7 +4,9 @@ The estimate is ``simulations x steps x (bodies + joints + forces + clearance po
 ``t_end / dt`` with rk4 and the most a dopri5 sample may try (``core.tableau.max_attempts``): a step
 of the engine costs about one unit per body, element and clearance point, and a scenario over
 ``max_work`` (default 2e13, about a day of this machine's two cores) is refused with its
-estimate, as is one with more bodies, elements or clearance points than the limits allow.
+estimate, as is one with more bodies, elements or clearance points than the limits allow, or whose
+histories (the nominal's and the five worst samples', every ``history_every`` steps) would take
+more memory than ``max_history_bytes`` (``JETTISON_MAX_HISTORY_BYTES``, default 2 GB).
 Simulations are the samples, plus the Sobol' design's; subset simulation is counted with the
 levels it needs to reach a probability of 1e-6 (it stops earlier on a likelier event).
 """
@@ -26,6 +28,12 @@ POINT_BYTES = 600
 ELEMENT_BYTES = 2000
 SAMPLE_BYTES = 4000
 CHUNK_MEMORY = 256 * 2**20      # bytes a chunk may hold by default (``JETTISON_CHUNK_MEMORY``)
+# bytes one history point of one sample takes, from the engine's record to the written table:
+# measured (peak RSS) 1.2 kB a point on two bodies, one joint, one spring and a pair, 6.1 kB with
+# four thrusters, here with margin
+HISTORY_BYTES = 2000
+HISTORY_ELEMENT_BYTES = 1000
+HISTORY_SAMPLES = 6             # a campaign records the nominal and its five worst samples
 
 
 @dataclass(frozen=True)
@@ -36,6 +44,7 @@ class Limits:
     max_bodies: int = 100
     max_elements: int = 500
     max_points: int = 10_000
+    max_history_bytes: float = 2e9
 
 
 def clearance_points(sc: Scenario) -> int:
@@ -78,6 +87,20 @@ def chunk_rows(sc: Scenario, chunk_size: int, memory: float = CHUNK_MEMORY) -> i
     return max(1, min(chunk_size, int(memory // sample_bytes(sc))))
 
 
+def history_points(sc: Scenario) -> int:
+    """History points of one sample: every ``history_every`` steps of ``dt`` (dopri5 records at
+    the same times), and t_end."""
+    sim = sc.simulation
+    return int(sim.t_end / (sim.dt * sim.history_every)) + 2
+
+
+def history_bytes(sc: Scenario) -> float:
+    """An upper estimate of the memory the histories of a campaign of ``sc`` take."""
+    per_point = HISTORY_BYTES + HISTORY_ELEMENT_BYTES * (len(sc.bodies) + len(sc.joints) + len(sc.forces)
+                                                         + len(sc.clearance))
+    return float(HISTORY_SAMPLES * history_points(sc) * per_point)
+
+
 def size_problems(sc: Scenario, limits: Limits) -> list[Problem]:
     out = []
     if len(sc.bodies) > limits.max_bodies:
@@ -90,4 +113,9 @@ def size_problems(sc: Scenario, limits: Limits) -> list[Problem]:
     if (w := work(sc)) > limits.max_work:
         out.append(Problem("sampling.samples", f"the work estimate {w:.3g} (simulations x steps x (bodies + elements"
                                                f" + clearance points)) is over the limit of {limits.max_work:.3g}"))
+    if (h := history_bytes(sc)) > limits.max_history_bytes:
+        out.append(Problem("simulation.history_every", f"{history_points(sc):.3g} history points a sample would take"
+                                                       f" about {h / 1e9:.3g} GB, over the limit of"
+                                                       f" {limits.max_history_bytes / 1e9:.3g} GB: record fewer"
+                                                       " (a larger history_every)"))
     return out

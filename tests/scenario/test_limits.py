@@ -54,3 +54,29 @@ def test_the_command_line_applies_the_services_limits(tmp_path, monkeypatch, cap
     monkeypatch.setenv("JETTISON_MAX_WORK", "1e6")
     assert main(["validate", str(path)]) == 2
     assert "the work estimate" in capsys.readouterr().err
+
+
+def test_histories_that_would_not_fit_in_memory_are_refused_before_anything_runs(tmp_path, capsys):
+    """10 samples of 1000 s at 1 ms with every step recorded: a work estimate far under its limit,
+    but a million history points a sample (4.3 GB measured for a run, 1.3 GB for the nominal
+    alone); refused naming history_every and the estimate, as each reader of a scenario does."""
+    from scenario.limits import history_bytes, history_points
+    doc = two_bodies()
+    doc["simulation"] = {"t_end": 1000.0, "dt": 1e-3, "history_every": 1}
+    doc["sampling"] = {"samples": 10}
+    sc_doc = dict(doc)
+    with pytest.raises(ScenarioError) as err:
+        validate(sc_doc)
+    (problem,) = [p for p in err.value.problems if p.path == "simulation.history_every"]
+    assert "1e+06 history points" in problem.message and "over the limit of 2 GB" in problem.message
+    assert not [p for p in err.value.problems if "work estimate" in p.message]      # the work alone passes
+    doc["simulation"]["history_every"] = 1000                                     # a point a second
+    sc = validate(doc)
+    assert history_points(sc) == 1002 and history_bytes(sc) < 2e9 / 10
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump({**doc, "simulation": {"t_end": 1000.0, "dt": 1e-3}}))
+    assert main(["validate", str(tmp_path / "s.yaml")]) == 0                      # the default, every 10 steps
+    capsys.readouterr()
+    doc["simulation"]["history_every"] = 1
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc))
+    assert main(["validate", str(tmp_path / "s.yaml")]) == 2
+    assert "simulation.history_every" in capsys.readouterr().err
