@@ -6,7 +6,7 @@ of the engine costs about one unit per body, element and clearance point, and a 
 ``max_work`` (default 2e13, about a day of this machine's two cores) is refused with its
 estimate, as is one with more bodies, elements or clearance points than the limits allow, or whose
 histories (the nominal's and the five worst samples', every ``history_every`` steps) would take
-more memory than ``max_history_bytes`` (``JETTISON_MAX_HISTORY_BYTES``, default 2 GB).
+more memory than ``max_history_bytes`` (``JETTISON_MAX_HISTORY_BYTES``, default 4 GB).
 Simulations are the samples, plus the Sobol' design's; subset simulation is counted with the
 levels it needs to reach a probability of 1e-6 (it stops earlier on a likelier event).
 """
@@ -32,7 +32,7 @@ CHUNK_MEMORY = 256 * 2**20      # bytes a chunk may hold by default (``JETTISON_
 # measured (peak RSS) 1.2 kB a point on two bodies, one joint, one spring and a pair, 6.1 kB with
 # four thrusters, here with margin
 HISTORY_BYTES = 2000
-HISTORY_ELEMENT_BYTES = 1000
+HISTORY_ELEMENT_BYTES = 700
 HISTORY_SAMPLES = 6             # a campaign records the nominal and its five worst samples
 
 
@@ -44,7 +44,7 @@ class Limits:
     max_bodies: int = 100
     max_elements: int = 500
     max_points: int = 10_000
-    max_history_bytes: float = 2e9
+    max_history_bytes: float = 4e9
 
 
 def clearance_points(sc: Scenario) -> int:

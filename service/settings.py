@@ -27,7 +27,7 @@ class Settings(BaseSettings):
     max_bodies: int = Field(100, ge=1)
     max_elements: int = Field(500, ge=1, description="joints + forces")
     max_points: int = Field(10_000, ge=1, description="clearance points in all")
-    max_history_bytes: float = Field(2e9, gt=0, description="memory the histories of a campaign may take (bytes)")
+    max_history_bytes: float = Field(4e9, gt=0, description="memory the histories of a campaign may take (bytes)")
     chunk_size: int = Field(1024, ge=1)
     chunk_memory: int = Field(256 * 2**20, ge=2**20, description="bytes a chunk may hold; cuts chunk_size for large scenarios")
     offload_jobs: int = Field(2, ge=1, description="child processes building statistics and reports at once")

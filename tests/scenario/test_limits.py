@@ -68,11 +68,11 @@ def test_histories_that_would_not_fit_in_memory_are_refused_before_anything_runs
     with pytest.raises(ScenarioError) as err:
         validate(sc_doc)
     (problem,) = [p for p in err.value.problems if p.path == "simulation.history_every"]
-    assert "1e+06 history points" in problem.message and "over the limit of 2 GB" in problem.message
+    assert "1e+06 history points" in problem.message and "over the limit of 4 GB" in problem.message
     assert not [p for p in err.value.problems if "work estimate" in p.message]      # the work alone passes
     doc["simulation"]["history_every"] = 1000                                     # a point a second
     sc = validate(doc)
-    assert history_points(sc) == 1002 and history_bytes(sc) < 2e9 / 10
+    assert history_points(sc) == 1002 and history_bytes(sc) < 4e9 / 100
     (tmp_path / "s.yaml").write_text(yaml.safe_dump({**doc, "simulation": {"t_end": 1000.0, "dt": 1e-3}}))
     assert main(["validate", str(tmp_path / "s.yaml")]) == 0                      # the default, every 10 steps
     capsys.readouterr()
