@@ -206,8 +206,17 @@ def cmd_serve(args: argparse.Namespace) -> int:
     settings = Settings.from_env()
     for line in serve_banner(settings, args.host, args.port):
         print(line, file=sys.stderr, flush=True)
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
+    from jettison.serving import protocol, rate_limit_logs
+    rate_limit_logs()
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning",
+                http=protocol(settings.read_timeout, settings.max_connections), backlog=ACCEPT_BURST)
     return 0
+
+
+# asyncio accepts up to the listen backlog of connections at one readiness event before any of
+# them is handed to the protocol (which enforces the connection cap): uvicorn's 2048 let a burst
+# of clients take every descriptor before the cap could close one
+ACCEPT_BURST = 32
 
 
 def serve_banner(settings, host: str, port: int) -> list[str]:

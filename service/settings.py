@@ -30,6 +30,8 @@ class Settings(BaseSettings):
     max_history_bytes: float = Field(4e9, gt=0, description="memory the histories of a campaign may take (bytes)")
     chunk_size: int = Field(1024, ge=1)
     chunk_memory: int = Field(256 * 2**20, ge=2**20, description="bytes a chunk may hold; cuts chunk_size for large scenarios")
+    read_timeout: float = Field(10.0, gt=0, le=3600, description="seconds a request may take to arrive whole")
+    max_connections: int = Field(512, ge=1, description="HTTP connections at once (kept below the descriptor limit)")
     offload_jobs: int = Field(2, ge=1, description="child processes building statistics and reports at once")
     # mutual TLS to an external dask cluster (``tls://`` scheduler addresses): all three, or none
     dask_tls_ca_file: Path | None = Field(None, description="CA certificate the cluster's certificates are signed by")

@@ -23,7 +23,7 @@ LAYERS = {"core": 0, "scenario": 1, "campaign": 2, "workers": 3, "service": 4,
 NAMES = {0: "engine", 1: "scenario", 2: "campaign", 3: "execution", 4: "service", 5: "interfaces"}
 # third-party packages confined to the modules that own them
 OWNERS = {"dask": ("workers",), "distributed": ("workers",),
-          "fastapi": ("api",), "starlette": ("api",), "uvicorn": ("jettison.cli",),
+          "fastapi": ("api",), "starlette": ("api",), "uvicorn": ("jettison.cli", "jettison.serving"),
           "httpx": ("service.client", "jettison.cli"), "matplotlib": ("campaign.figures", "campaign.report"),
           "yaml": ("scenario",), "pydantic": ("scenario", "service.settings", "api"),
           "pydantic_settings": ("service.settings",),
