@@ -48,6 +48,7 @@ nav:
       - Scenario: reference/scenario.md
       - Outputs: reference/outputs.md
       - Command line: reference/cli.md
+      - Settings: reference/settings.md
       - REST API: reference/rest.md
       - Python API: reference/python.md
   - Modelling notes:

@@ -3,6 +3,8 @@
 - ``reference/scenario.md`` from the scenario's JSON Schema (``jettison validate --schema``);
   the build fails when a field has no description, or a numeric field no unit.
 - ``reference/cli.md`` from the command line's argparse parser.
+- ``reference/settings.md`` from the service's settings model (every field described, or the
+  build fails).
 
 The generators are plain functions (``scenario_reference``, ``cli_reference``); the tests call
 them too.
@@ -141,12 +143,29 @@ def cli_reference(parser: argparse.ArgumentParser) -> str:
     return "\n".join(out)
 
 
+def settings_reference(fields: dict[str, Any]) -> str:
+    """The service's settings (``JETTISON_*`` variables) from the settings model's fields;
+    ``ValueError`` for a field without a description."""
+    missing = [name for name, f in fields.items() if not f.description]
+    if missing:
+        raise ValueError("settings without a description: " + ", ".join(missing))
+    out = ["# Settings", "", "The service, `jettison run` and every reader of a scenario take these from the",
+           "environment. This page is generated from the settings model.", "",
+           "| variable | default | meaning |", "| --- | --- | --- |"]
+    for name, f in fields.items():
+        default = "none" if f.default is None else f"`{f.default}`"
+        out.append(f"| `JETTISON_{name.upper()}` | {_cell(default)} | {_cell(f.description)} |")
+    return "\n".join(out) + "\n"
+
+
 def on_files(files: Files, config: Any) -> Files:
     from jettison.cli import parser
     from scenario.descriptions import EXAMPLES
     from scenario.schema import Scenario
+    from service.settings import Settings
     try:
         pages = {"reference/scenario.md": scenario_reference(Scenario.model_json_schema(), EXAMPLES),
+                 "reference/settings.md": settings_reference(Settings.model_fields),
                  "reference/cli.md": cli_reference(parser())}
     except ValueError as exc:
         raise PluginError(str(exc)) from None

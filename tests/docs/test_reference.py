@@ -39,3 +39,13 @@ def test_the_cli_page_lists_every_command():
     page = hooks.cli_reference(parser())
     for command in ("run", "simulate", "validate", "serve", "submit", "warmup", "examples"):
         assert f"## `jettison {command}`" in page
+
+
+def test_the_settings_page_names_every_variable_and_needs_descriptions():
+    from service.settings import Settings
+    page = hooks.settings_reference(Settings.model_fields)
+    assert "| `JETTISON_READ_TIMEOUT` | `10.0` |" in page and "| `JETTISON_MAX_HISTORY_BYTES` |" in page
+    fields = dict(Settings.model_fields)
+    fields["max_steps"] = fields["max_steps"].__class__(annotation=int, default=1)
+    with pytest.raises(ValueError, match="max_steps"):
+        hooks.settings_reference(fields)
