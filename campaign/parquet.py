@@ -114,3 +114,20 @@ def intact(path: str | Path) -> bool:
         return digest_file(path).read_text().strip() == _sha256(path)
     except OSError:
         return False
+
+
+def unfinished(folder: str | Path, names: tuple[str, ...], with_rows: tuple[str, ...] = ("samples", "summary")) -> str | None:
+    """Why ``folder`` is not a finished campaign's: a table of ``names`` missing, not a Parquet
+    table, or (those of ``with_rows``) without rows; None when every one is there."""
+    folder = Path(folder)
+    missing = [t for t in names if not (folder / f"{t}.parquet").exists()]
+    if missing:
+        return f"{folder} is not a finished campaign folder (no {', '.join(missing)})"
+    for t in names:
+        try:
+            rows = pq.read_metadata(folder / f"{t}.parquet").num_rows
+        except Exception as exc:          # noqa: BLE001 - any reader's error: the file is not a table
+            return f"{folder / (t + '.parquet')}: not a Parquet table ({type(exc).__name__})"
+        if t in with_rows and rows == 0:
+            return f"{folder / (t + '.parquet')}: has no rows; {folder} is not a finished campaign"
+    return None

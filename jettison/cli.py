@@ -154,20 +154,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from campaign.folder import TABLES
+    from campaign.parquet import unfinished
     from campaign.report import build
     folder = Path(args.dir)
-    missing = [t for t in TABLES if not (folder / f"{t}.parquet").exists()]
-    if missing:
-        print(f"jettison report: {folder} is not a finished campaign folder (no {', '.join(missing)})", file=sys.stderr)
-        return USAGE_ERROR
-    import pyarrow.parquet as pq
-    for t in TABLES:
-        try:
-            rows = pq.read_metadata(folder / f"{t}.parquet").num_rows
-        except Exception as exc:          # noqa: BLE001 - any reader's error: the file is not a table
-            raise UsageError(f"{folder / (t + '.parquet')}: not a Parquet table ({type(exc).__name__})") from None
-        if t in ("samples", "summary") and rows == 0:
-            raise UsageError(f"{folder / (t + '.parquet')}: has no rows; {folder} is not a finished campaign")
+    if (why := unfinished(folder, TABLES)) is not None:
+        raise UsageError(why)
     path = build(folder)
     print(f"wrote {path} and {len(list((folder / 'report').glob('*.png')))} figures in {folder / 'report'}")
     return 0
