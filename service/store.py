@@ -265,6 +265,8 @@ class Store:
         if self.campaigns is None:
             return
         path = self.campaigns / cid / self.RECORD
+        if not path.is_file():            # a campaign accepted before records were kept: nothing to mark
+            return
         try:
             record = json.loads(path.read_text())
             self._write_record({**record, **fields})
