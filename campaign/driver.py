@@ -24,7 +24,7 @@ campaign ends with exactly that prefix (the same rows whatever the order chunks 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,7 @@ from campaign.compute import Cancelled, ChunkRunner, InProcess, Watch, _Tally, c
 from campaign.folder import chunk_dir, chunk_files
 from campaign.progress import Progress
 from campaign.statistics import clopper_pearson
-from scenario.limits import CHUNK_MEMORY, chunk_rows
+from scenario.limits import CHUNK_MEMORY, HISTORY_PIECE_BYTES, chunk_rows, sample_history_bytes
 from scenario.schema import Scenario
 
 __all__ = ["Cancelled", "ChunkRunner", "InProcess", "finish", "history_samples", "planned", "ranges", "run"]
@@ -130,10 +130,22 @@ def finish(sc: Scenario, out: Path, plan: Plan, used: Iterable[tuple[int, int]],
     it cannot hold the caller's GIL or memory: the service runs it in a child process."""
     used = list(used)
     worst, drawn = (offload or _here)(tabulate, sc, out, plan, used, estimate, sobol_spans)
-    parquet.write(out / "histories.parquet", runner.call(run_histories, plan, worst, drawn))
+    parquet.write_pieces(out / "histories.parquet", _histories(plan, sorted(set(worst)), drawn, runner))
     head = assemble.headline(sc, out)
     (out / "headline.json").write_text(json.dumps(head, indent=1, default=float))
     return head
+
+
+def _histories(plan: Plan, ids: list[int], drawn: dict | None, runner: ChunkRunner,
+               piece_bytes: float | None = None) -> Iterator[Any]:
+    """The histories of samples ``ids`` (sorted), run as pieces of about ``piece_bytes``
+    (``scenario.limits.HISTORY_PIECE_BYTES``) each: a piece's table is written before the next is
+    run, so a long history is never held whole (one piece for the usual few hundred points)."""
+    per = max(1, int((piece_bytes or HISTORY_PIECE_BYTES) // max(sample_history_bytes(plan.scenario), 1.0)))
+    for k in range(0, len(ids), per):
+        group = ids[k:k + per]
+        part = None if drawn is None else {name: np.asarray(v)[k:k + per] for name, v in drawn.items()}
+        yield runner.call(run_histories, plan, group, part)
 
 
 def _here(fn: Callable, *args: Any) -> Any:

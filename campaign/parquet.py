@@ -10,6 +10,7 @@ import hashlib
 import json
 import os
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,32 @@ def write(path: str | Path, tbl: pa.Table) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pq.write_table(tbl, tmp, use_dictionary=dictionary_columns(tbl.schema))
+    os.replace(tmp, path)
+    return path
+
+
+def write_pieces(path: str | Path, tables: Iterable[pa.Table]) -> Path:
+    """:func:`write` of tables that arrive one by one, each a row group of the same file, so that
+    one piece is in memory at a time; pieces without rows are left out (all of them: the last)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    writer, last = None, None
+    try:
+        for tbl in tables:
+            last = tbl
+            if tbl.num_rows == 0:
+                continue
+            if writer is None:
+                writer = pq.ParquetWriter(tmp, tbl.schema, use_dictionary=dictionary_columns(tbl.schema))
+            writer.write_table(tbl)
+    finally:
+        if writer is not None:
+            writer.close()
+    if writer is None:
+        if last is None:
+            raise ValueError(f"{path}: no table to write")
+        return write(path, last)
     os.replace(tmp, path)
     return path
 

@@ -34,6 +34,7 @@ CHUNK_MEMORY = 256 * 2**20      # bytes a chunk may hold by default (``JETTISON_
 HISTORY_BYTES = 2000
 HISTORY_ELEMENT_BYTES = 700
 HISTORY_SAMPLES = 6             # a campaign records the nominal and its five worst samples
+HISTORY_PIECE_BYTES = 256 * 2**20   # the histories are run and written in pieces of about this much
 
 
 @dataclass(frozen=True)
@@ -94,11 +95,16 @@ def history_points(sc: Scenario) -> int:
     return int(sim.t_end / (sim.dt * sim.history_every)) + 2
 
 
-def history_bytes(sc: Scenario) -> float:
-    """An upper estimate of the memory the histories of a campaign of ``sc`` take."""
+def sample_history_bytes(sc: Scenario) -> float:
+    """An upper estimate of the memory one sample's history takes."""
     per_point = HISTORY_BYTES + HISTORY_ELEMENT_BYTES * (len(sc.bodies) + len(sc.joints) + len(sc.forces)
                                                          + len(sc.clearance))
-    return float(HISTORY_SAMPLES * history_points(sc) * per_point)
+    return float(history_points(sc) * per_point)
+
+
+def history_bytes(sc: Scenario) -> float:
+    """An upper estimate of the memory the histories of a campaign of ``sc`` take, all at once."""
+    return HISTORY_SAMPLES * sample_history_bytes(sc)
 
 
 def size_problems(sc: Scenario, limits: Limits) -> list[Problem]:

@@ -186,3 +186,41 @@ def test_samples_with_inadmissible_draws_fail_alone_with_the_field_named(tmp_pat
     assert samples.loc[bad, "clearance_min"].isna().all() and samples.loc[bad, "recontact"].isna().all()
     summ = pd.read_parquet(tmp_path / "summary.parquet").set_index("metric")
     assert summ.loc["clearance_min", "n_failed"] == bad.sum() and summ.loc["clearance_min", "n"] == (~bad).sum()
+
+
+def test_histories_are_run_and_written_in_pieces_that_give_the_same_rows(tmp_path):
+    """A piece budget below one sample's history runs the histories one sample at a time, each a
+    row group of the file: the rows are those of the whole-at-once run (the engine's batch and
+    single-sample paths agree to rounding), and only one piece is held at a time."""
+    from campaign import parquet
+    from campaign.chunk import Plan
+    from campaign.compute import InProcess
+    from scenario.limits import sample_history_bytes
+    sc = validate(kickoff_campaign(samples=40, t_end=0.05))
+    out = tmp_path / "c"
+    driver.run(sc, out, InProcess(), chunk_size=20)
+    whole = pd.read_parquet(out / "histories.parquet")
+    ids = sorted(set(whole["sample"]))
+    assert len(ids) == 1 + driver.WORST_HISTORIES
+    pieces = list(driver._histories(Plan.of(sc), ids, None, InProcess(), piece_bytes=sample_history_bytes(sc) / 2))
+    assert [sorted(set(p.column("sample").to_pylist())) for p in pieces] == [[i] for i in ids]
+    parquet.write_pieces(tmp_path / "pieces.parquet", iter(pieces))
+    assert pq.ParquetFile(tmp_path / "pieces.parquet").num_row_groups == len(ids)
+    got = pd.read_parquet(tmp_path / "pieces.parquet")
+    key = ["sample", "t", "body"]
+    pd.testing.assert_frame_equal(got.sort_values(key).reset_index(drop=True),
+                                  whole.sort_values(key).reset_index(drop=True), rtol=1e-12, atol=1e-12)
+
+
+def test_pieces_without_rows_are_left_out_unless_every_piece_is_empty(tmp_path):
+    import pyarrow as pa
+
+    from campaign import parquet
+    empty = pa.table({"sample": pa.array([], pa.int64())})
+    rows = pa.table({"sample": pa.array([3, 4], pa.int64()), "t": pa.array([0.0, 0.1])})
+    parquet.write_pieces(tmp_path / "a.parquet", iter([empty, rows, empty, rows]))
+    assert pq.read_table(tmp_path / "a.parquet").column("sample").to_pylist() == [3, 4, 3, 4]
+    parquet.write_pieces(tmp_path / "b.parquet", iter([empty, empty]))
+    assert pq.read_table(tmp_path / "b.parquet").num_rows == 0
+    with pytest.raises(ValueError, match="no table"):
+        parquet.write_pieces(tmp_path / "c.parquet", iter([]))
