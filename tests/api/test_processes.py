@@ -160,3 +160,38 @@ def test_campaigns_the_database_lost_are_registered_again_from_their_folders(tmp
     assert client.wait(running, every=0.2)["status"] == "succeeded"
     client.download(running, tmp_path / "dl", tables=("samples",))
     assert pq.read_table(tmp_path / "dl" / "samples.parquet").equals(reference)
+
+
+def test_a_data_folder_made_read_only_mid_campaign_is_seen_and_retried_after_a_restart(tmp_path, service):
+    """The data folder remounted read-only under a running campaign: /healthz turns unhealthy and
+    POST answers 503 (not 202 for campaigns that would fail the same way); remounted read-write
+    and the service restarted, the campaign resumes and ends with the rows of an undisturbed run."""
+    import shutil
+
+    if os.geteuid() != 0 or not shutil.which("mount"):
+        pytest.skip("a read-only mount needs root")
+    holder, client, _, (data_dir, addr, port) = service
+    doc = kickoff_campaign(samples=1200, t_end=0.3, seed=13)
+    reference = run_chunk(Plan.of(validate(doc)), 0, 1200).samples
+    cid = client.submit(doc)["id"]
+    wait_for_chunks(data_dir, cid, 1)
+    if subprocess.run(["mount", "--bind", str(data_dir), str(data_dir)], capture_output=True).returncode != 0:
+        pytest.skip("bind mounts are not allowed here")
+    try:
+        subprocess.run(["mount", "-o", "remount,bind,ro", str(data_dir)], check=True, capture_output=True)
+        deadline = time.monotonic() + 30
+        while httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=5).status_code != 503:
+            assert time.monotonic() < deadline, "the service did not see its read-only data folder"
+            time.sleep(0.3)
+        r = httpx.post(f"http://127.0.0.1:{port}/campaigns", json=kickoff_campaign(samples=10, t_end=0.05),
+                       headers={"Authorization": f"Bearer {TOKEN}"}, timeout=10)
+        assert r.status_code == 503 and ("cannot" in r.json()["detail"] or "read-only" in r.json()["detail"])
+    finally:
+        subprocess.run(["umount", str(data_dir)], capture_output=True)
+    holder["proc"].send_signal(signal.SIGTERM)
+    holder["proc"].wait(30)
+    holder["proc"] = serve(data_dir, addr, port)
+    st = client.wait(cid, every=0.2)
+    assert st["status"] == "succeeded", st
+    client.download(cid, tmp_path / "dl", tables=("samples",))
+    assert pq.read_table(tmp_path / "dl" / "samples.parquet").equals(reference)
