@@ -126,7 +126,19 @@ def test_tables_are_409_until_done_then_cancel_and_delete(api):
     assert api.get(f"/campaigns/{slow['id']}", headers=AUTH).status_code == 404
 
 
+def succeeded(api, n: int = 1) -> list[str]:
+    """Ids of ``n`` succeeded campaigns, submitted here when the module's server has fewer (a test
+    may run in a process where the module's earlier tests did not)."""
+    have = [c["id"] for c in api.get("/campaigns", params={"status": "succeeded"}, headers=AUTH).json()["items"]]
+    for seed in range(100, 100 + max(0, n - len(have))):
+        cid = api.post("/campaigns", json=kickoff_campaign(samples=10, t_end=0.05, seed=seed), headers=AUTH).json()["id"]
+        assert wait(api, cid)["status"] == "succeeded"
+        have.append(cid)
+    return have
+
+
 def test_unknown_ids_and_tables_are_404_and_ids_cannot_traverse(api):
+    succeeded(api)
     assert api.get("/campaigns/" + "0" * 32, headers=AUTH).status_code == 404
     assert api.get("/campaigns/..%2F..%2Fjettison.sqlite", headers=AUTH).status_code == 404
     assert api.get("/campaigns/" + "0" * 32 + "/samples.parquet", headers=AUTH).status_code == 404
@@ -135,6 +147,7 @@ def test_unknown_ids_and_tables_are_404_and_ids_cannot_traverse(api):
 
 
 def test_list_is_paginated(api):
+    succeeded(api, 3)
     page = api.get("/campaigns", params={"limit": 2, "offset": 1}, headers=AUTH).json()
     everything = api.get("/campaigns", headers=AUTH).json()
     assert page["total"] == everything["total"] >= 3 and page["limit"] == 2
