@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 __all__ = ["Campaign", "Nominal", "Scenario", "ScenarioError", "example", "load", "open_campaign", "override",
            "report", "run", "simulate", "warm"]
 
-COMPILING = "compiling the simulation kernel (once per installation: about a minute on 2 free cores)"
+COMPILING = "compiling the simulation kernel (once per installation: about a minute and a half on 2 free cores)"
 
 
 def _limits() -> dict[str, float]:
